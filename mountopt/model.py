@@ -1,0 +1,219 @@
+"""M, K and D of any rigid bodies joined by elastic elements, as CasADi expressions.
+
+This module is the one source of truth for the physics. Every numeric parameter of a problem
+(masses, CGs, inertias, mount positions, stiffnesses, axes and loss factors) is an entry of one
+parameter vector `p`; `System.function` maps `p` to the mass, stiffness and structural-damping
+matrices of a variant's free DOFs. The numeric analysis evaluates it at the nominal `p`; the NLP
+calls it on symbols.
+
+Each body has six coordinates at its CG: translations x, y, z and small rotations rx, ry, rz
+about the vehicle axes. A point r of body B moves by `P(r - cg_B) q_B` with
+`P(u) = [I3 | -[u]x]` (Eq. 9). An element at r joining A to B deflects by
+`delta = P(r - cg_A) q_A - P(r - cg_B) q_B`; its stiffness in vehicle axes is
+`T' diag(ku, kv, kw) T`, so it adds `A' T' diag(k) T A` to K with `A = [P_A, -P_B]`. Ground and
+held bodies do not move, so their columns are left out. D is the structural (hysteretic)
+damping matrix, the same sum weighted by each element's loss factor: the complex stiffness is
+`K + i D`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from .problem import (
+    AXES,
+    DIRECTIONS,
+    GROUND,
+    INERTIA_KEYS,
+    LOCAL_AXES,
+    Problem,
+    Variant,
+    inertia_tensor,
+)
+
+
+@dataclass(frozen=True)
+class ParameterVector:
+    """Names and nominal SI values of every numeric parameter of a problem."""
+
+    names: tuple[str, ...]
+    nominal: np.ndarray
+
+    def index(self, name: str) -> int:
+        return self._positions[name]
+
+    @cached_property
+    def _positions(self) -> dict[str, int]:
+        return {name: i for i, name in enumerate(self.names)}
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+
+def _named_values(problem: Problem) -> list[tuple[str, float]]:
+    values: list[tuple[str, float]] = []
+    for body in problem.bodies:
+        prefix = f"bodies.{body.name}"
+        values.append((f"{prefix}.mass", body.mass))
+        values += [(f"{prefix}.cg.{a}", c) for a, c in zip(AXES, body.cg, strict=True)]
+        values += [
+            (f"{prefix}.inertia.{k}", v) for k, v in zip(INERTIA_KEYS, body.inertia, strict=True)
+        ]
+    for mount in problem.mounts:
+        prefix = f"mounts.{mount.name}"
+        values += [(f"{prefix}.position.{a}", c) for a, c in zip(AXES, mount.position, strict=True)]
+        values += [
+            (f"{prefix}.stiffness.{a}", k) for a, k in zip(LOCAL_AXES, mount.stiffness, strict=True)
+        ]
+        values += [
+            (f"{prefix}.rotation.{local}.{axis}", mount.rotation[i][j])
+            for i, local in enumerate(LOCAL_AXES)
+            for j, axis in enumerate(AXES)
+        ]
+        values.append((f"{prefix}.loss_factor", mount.loss_factor))
+    return values
+
+
+def problem_parameters(problem: Problem) -> ParameterVector:
+    named = _named_values(problem)
+    return ParameterVector(tuple(n for n, _ in named), np.array([v for _, v in named], float))
+
+
+def point_map(offset) -> ca.SX:
+    """P(u) = [I3 | -[u]x]: CG coordinates to the displacement of a point at offset u."""
+    ux, uy, uz = offset[0], offset[1], offset[2]
+    return ca.vertcat(
+        ca.horzcat(1, 0, 0, 0, uz, -uy),
+        ca.horzcat(0, 1, 0, -uz, 0, ux),
+        ca.horzcat(0, 0, 1, uy, -ux, 0),
+    )
+
+
+def body_mass_matrix(mass, inertia) -> ca.SX:
+    """The 6x6 mass matrix at the CG (Eq. 13)."""
+    matrix = ca.SX.zeros(6, 6)
+    for i in range(3):
+        matrix[i, i] = mass
+    tensor = inertia_tensor(*inertia)
+    for i in range(3):
+        for j in range(3):
+            matrix[3 + i, 3 + j] = tensor[i][j]
+    return matrix
+
+
+class _Lookup:
+    """`p["mounts.left.stiffness.u"]` on a symbolic or numeric parameter vector."""
+
+    def __init__(self, parameters: ParameterVector, p):
+        self._parameters, self._p = parameters, p
+
+    def __getitem__(self, name: str):
+        return self._p[self._parameters.index(name)]
+
+    def vector(self, prefix: str, components: tuple[str, ...]) -> list:
+        return [self[f"{prefix}.{c}"] for c in components]
+
+
+def assemble_full(problem: Problem, parameters: ParameterVector, p) -> tuple[ca.SX, ...]:
+    """M, K, D over all six coordinates of every body, in the order of `problem.bodies`."""
+    lookup = _Lookup(parameters, p)
+    size = 6 * len(problem.bodies)
+    column = {body.name: 6 * i for i, body in enumerate(problem.bodies)}
+    mass = ca.SX.zeros(size, size)
+    for body in problem.bodies:
+        prefix = f"bodies.{body.name}"
+        start = column[body.name]
+        mass[start : start + 6, start : start + 6] = body_mass_matrix(
+            lookup[f"{prefix}.mass"], lookup.vector(f"{prefix}.inertia", INERTIA_KEYS)
+        )
+    stiffness = ca.SX.zeros(size, size)
+    damping = ca.SX.zeros(size, size)
+    for mount in problem.mounts:
+        element = element_stiffness(problem, lookup, mount.name, column, size)
+        stiffness += element
+        damping += lookup[f"mounts.{mount.name}.loss_factor"] * element
+    return mass, stiffness, damping
+
+
+def element_stiffness(
+    problem: Problem, lookup: _Lookup, name: str, column: dict[str, int], size: int
+) -> ca.SX:
+    """A' T' diag(k) T A of one element, over all body coordinates."""
+    prefix = f"mounts.{name}"
+    mount = problem.mount(name)
+    position = ca.vertcat(*lookup.vector(f"{prefix}.position", AXES))
+    rotation = ca.vertcat(
+        *[ca.horzcat(*lookup.vector(f"{prefix}.rotation.{local}", AXES)) for local in LOCAL_AXES]
+    )
+    local_stiffness = ca.diag(ca.vertcat(*lookup.vector(f"{prefix}.stiffness", LOCAL_AXES)))
+    deflection = ca.SX.zeros(3, size)
+    for sign, body in zip((1, -1), mount.connects, strict=True):
+        if body == GROUND:
+            continue
+        cg = ca.vertcat(*lookup.vector(f"bodies.{body}.cg", AXES))
+        start = column[body]
+        deflection[:, start : start + 6] = sign * point_map(position - cg)
+    global_stiffness = rotation.T @ local_stiffness @ rotation
+    return deflection.T @ global_stiffness @ deflection
+
+
+@dataclass(frozen=True)
+class Matrices:
+    """Numeric M, K, D (SI) of a variant's free DOFs."""
+
+    mass: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+
+
+@dataclass(frozen=True)
+class System:
+    """A variant of a problem: its free DOFs and `function(p) -> (M, K, D)` over them."""
+
+    problem: Problem
+    variant: Variant
+    dofs: tuple[tuple[str, str], ...]
+    parameters: ParameterVector
+    function: ca.Function
+
+    @property
+    def dof_labels(self) -> tuple[str, ...]:
+        return tuple(f"{body}.{direction}" for body, direction in self.dofs)
+
+    @property
+    def size(self) -> int:
+        return len(self.dofs)
+
+    def matrices(self, p: np.ndarray | None = None) -> Matrices:
+        values = self.parameters.nominal if p is None else p
+        mass, stiffness, damping = self.function(values)
+        return Matrices(np.array(mass), np.array(stiffness), np.array(damping))
+
+    def symbolic(self, p) -> tuple:
+        """M, K, D as expressions of a symbolic parameter vector."""
+        return self.function(p)
+
+    def dof_index(self, body: str, direction: str) -> int:
+        return self.dofs.index((body, direction))
+
+
+def build_system(problem: Problem, variant: str | Variant | None = None) -> System:
+    chosen = variant if isinstance(variant, Variant) else problem.variant(variant)
+    parameters = problem_parameters(problem)
+    dofs = chosen.free_dofs(problem.body_names)
+    order = {body.name: 6 * i for i, body in enumerate(problem.bodies)}
+    free = [order[body] + DIRECTIONS.index(direction) for body, direction in dofs]
+    p = ca.SX.sym("p", len(parameters))
+    mass, stiffness, damping = assemble_full(problem, parameters, p)
+    function = ca.Function(
+        f"system_{chosen.name}",
+        [p],
+        [mass[free, free], stiffness[free, free], damping[free, free]],
+        ["p"],
+        ["M", "K", "D"],
+    )
+    return System(problem, chosen, dofs, parameters, function)

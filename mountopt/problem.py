@@ -1,0 +1,117 @@
+"""The problem description in SI units: what the rest of mountopt works on.
+
+`schema` reads a YAML file into these frozen dataclasses; nothing below this layer knows
+about the file format or its units (mm, N/mm, deg).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+
+GROUND = "ground"
+DIRECTIONS: tuple[str, ...] = ("x", "y", "z", "rx", "ry", "rz")
+AXES: tuple[str, ...] = ("x", "y", "z")
+LOCAL_AXES: tuple[str, ...] = ("u", "v", "w")
+INERTIA_KEYS: tuple[str, ...] = ("xx", "yy", "zz", "xy", "xz", "yz")
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body: mass (kg), CG (m, vehicle axes) and inertia about the CG (kg m^2).
+
+    `inertia` holds xx, yy, zz, xy, xz, yz. The last three are products of inertia, which enter
+    the tensor with a minus sign (Eq. 13 of the paper).
+    """
+
+    name: str
+    mass: float
+    cg: tuple[float, float, float]
+    inertia: tuple[float, float, float, float, float, float]
+
+    def inertia_tensor(self) -> np.ndarray:
+        return np.array(inertia_tensor(*self.inertia), dtype=float)
+
+
+def inertia_tensor(xx, yy, zz, xy, xz, yz):
+    """The 3x3 tensor of Eq. 13; works on numbers or CasADi expressions alike."""
+    return [[xx, -xy, -xz], [-xy, yy, -yz], [-xz, -yz, zz]]
+
+
+@dataclass(frozen=True)
+class Mount:
+    """An elastic element joining two bodies (or a body and ground) at one point.
+
+    `stiffness` (N/m) acts along the local axes u, v, w; `rotation` holds those axes as rows,
+    in vehicle coordinates (the direction cosines of Eq. 3).
+    """
+
+    name: str
+    connects: tuple[str, str]
+    position: tuple[float, float, float]
+    stiffness: tuple[float, float, float]
+    rotation: tuple[tuple[float, float, float], ...] = (
+        (1.0, 0.0, 0.0),
+        (0.0, 1.0, 0.0),
+        (0.0, 0.0, 1.0),
+    )
+    loss_factor: float = 0.0
+
+
+@dataclass(frozen=True)
+class Variant:
+    """Which DOFs of which bodies are free. A body that is not listed is held fixed."""
+
+    name: str
+    free: dict[str, tuple[str, ...]]
+
+    def free_dofs(self, body_order: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
+        return tuple(
+            (body, direction)
+            for body in body_order
+            for direction in DIRECTIONS
+            if direction in self.free.get(body, ())
+        )
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Published values for a variant, keyed by the powertrain's mode direction."""
+
+    frequencies_hz: dict[str, float] = field(default_factory=dict)
+    decoupling: dict[str, float] = field(default_factory=dict)  # fractions 0-1
+
+
+@dataclass(frozen=True)
+class Problem:
+    name: str
+    bodies: tuple[Body, ...]
+    mounts: tuple[Mount, ...]
+    variants: tuple[Variant, ...]
+    powertrain: str
+    reference: dict[str, Reference] = field(default_factory=dict)
+    source: str = ""  # the file it came from, for messages
+    warnings: tuple[str, ...] = ()  # physically odd but legal input, found when loading
+
+    @property
+    def body_names(self) -> tuple[str, ...]:
+        return tuple(body.name for body in self.bodies)
+
+    def body(self, name: str) -> Body:
+        return next(b for b in self.bodies if b.name == name)
+
+    def mount(self, name: str) -> Mount:
+        return next(m for m in self.mounts if m.name == name)
+
+    def variant(self, name: str | None = None) -> Variant:
+        """The named variant, or the default (first) one."""
+        if name is None:
+            return self.variants[0]
+        for variant in self.variants:
+            if variant.name == name:
+                return variant
+        known = ", ".join(v.name for v in self.variants)
+        raise InputError([f"variant: unknown variant '{name}' (the problem defines: {known})"])

@@ -1,0 +1,237 @@
+"""Output: readable tables, JSON documents and atomic file writes."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from itertools import groupby
+from pathlib import Path
+from typing import Any
+
+from .modal import ModalResult
+from .model import System
+from .problem import Problem
+from .studies import VariantModes
+
+
+def write_atomic(path: str | Path, content: str | bytes) -> Path:
+    """Writes a file so that readers see the old content or the new, never half of it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = content.encode("utf-8") if isinstance(content, str) else content
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def to_json(document: Any) -> str:
+    return json.dumps(document, indent=2, allow_nan=False) + "\n"
+
+
+# --- modes ----------------------------------------------------------------------------------
+
+
+def modes_document(system: System, result: ModalResult) -> dict:
+    return {
+        "problem": system.problem.name,
+        "variant": system.variant.name,
+        "dof": system.size,
+        "modes": [
+            {
+                "index": mode.index + 1,
+                "frequency_hz": mode.frequency_hz,
+                "body": mode.body,
+                "direction": mode.direction,
+                "decoupling": mode.decoupling,
+                "energy": mode.energy,
+            }
+            for mode in result.modes
+        ],
+    }
+
+
+def _energy_header(labels: tuple[str, ...], width: int) -> tuple[str, str]:
+    groups = []
+    for body, members in groupby(labels, key=lambda label: label.split(".")[0]):
+        count = len(list(members))
+        groups.append(body[: width * count - 1].center(width * count))
+    directions = "".join(label.split(".")[1].rjust(width) for label in labels)
+    return "".join(groups), directions
+
+
+def format_modes(system: System, result: ModalResult) -> str:
+    """Frequency, dominant DOF, decoupling rate and the energy row (%) of every mode."""
+    width = 7
+    groups, directions = _energy_header(system.dof_labels, width)
+    lead = f"{'mode':>4}  {'f (Hz)':>9}  {'dominant':<12} {'rate %':>6}  |"
+    lines = [
+        f"{system.problem.name}",
+        f"variant {system.variant.name}: {system.size} DOF. Kinetic energy distribution "
+        "(%) of each mode over the free DOFs:",
+        "",
+        " " * len(lead) + groups,
+        lead + directions,
+        "-" * (len(lead) + len(directions)),
+    ]
+    for mode in result.modes:
+        energy = "".join(f"{100 * e:{width}.1f}" for e in mode.energy.values())
+        dominant = f"{mode.body}.{mode.direction}"
+        lines.append(
+            f"{mode.index + 1:>4}  {mode.frequency_hz:9.4f}  {dominant:<12} "
+            f"{100 * mode.decoupling:6.1f}  |{energy}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+# --- variant comparison -----------------------------------------------------------------------
+
+
+def comparison_document(problem: Problem, comparisons: list[VariantModes]) -> dict:
+    return {
+        "problem": problem.name,
+        "powertrain": problem.powertrain,
+        "variants": [
+            {
+                "variant": c.variant,
+                "dof": c.dof,
+                "modes": [
+                    {
+                        "direction": m.direction,
+                        "index": m.mode_index + 1,
+                        "frequency_hz": m.frequency_hz,
+                        "decoupling": m.decoupling,
+                        "reference_frequency_hz": m.reference_frequency_hz,
+                        "reference_decoupling": m.reference_decoupling,
+                        "frequency_deviation": m.frequency_deviation,
+                    }
+                    for m in c.modes
+                ],
+            }
+            for c in comparisons
+        ],
+    }
+
+
+def _cell(value: float | None, spec: str, width: int) -> str:
+    return ("-" if value is None else format(value, spec)).rjust(width)
+
+
+def _comparison_block(
+    comparisons: list[VariantModes], title: str, columns: tuple[str, ...], row
+) -> list[str]:
+    width = 9
+    block = width * len(columns)
+    lines = [
+        title,
+        f"{'mode':<6}"
+        + "".join(f"{c.variant} ({c.dof} DOF)".center(block + 2) for c in comparisons),
+    ]
+    lines.append(
+        " " * 6
+        + "".join(("".join(h.rjust(width) for h in columns)).ljust(block + 2) for _ in comparisons)
+    )
+    directions = [m.direction for m in comparisons[0].modes] if comparisons else []
+    for direction in directions:
+        cells = []
+        for comparison in comparisons:
+            mode = next((m for m in comparison.modes if m.direction == direction), None)
+            cells.append(("".join(row(mode, width)) if mode else "").ljust(block + 2))
+        lines.append(f"{direction:<6}" + "".join(cells))
+    return lines
+
+
+def format_comparison(problem: Problem, comparisons: list[VariantModes]) -> str:
+    """The powertrain modes of every variant beside the reference (for oem.yaml, Table 7)."""
+
+    def frequency_row(mode, width):
+        deviation = mode.frequency_deviation
+        return [
+            _cell(mode.frequency_hz, ".4f", width),
+            _cell(mode.reference_frequency_hz, ".4f", width),
+            _cell(None if deviation is None else 100 * deviation, "+.1f", width),
+        ]
+
+    def decoupling_row(mode, width):
+        reference = mode.reference_decoupling
+        return [
+            _cell(100 * mode.decoupling, ".2f", width),
+            _cell(None if reference is None else 100 * reference, ".2f", width),
+            _cell(
+                None if reference is None else 100 * (mode.decoupling - reference), "+.2f", width
+            ),
+        ]
+
+    lines = [
+        f"{problem.name}: the {problem.powertrain} modes of every variant, ours beside the "
+        "problem's reference values ('-' where it has none).",
+        "",
+    ]
+    lines += _comparison_block(
+        comparisons,
+        "Natural frequency (Hz); dev = ours/reference - 1",
+        ("ours", "ref", "dev %"),
+        frequency_row,
+    )
+    lines.append("")
+    lines += _comparison_block(
+        comparisons,
+        "Decoupling rate (%); diff in percentage points",
+        ("ours", "ref", "diff"),
+        decoupling_row,
+    )
+    return "\n".join(lines) + "\n"
+
+
+# --- check ----------------------------------------------------------------------------------
+
+
+def check_document(problem: Problem, systems: list[System], warnings: list[str]) -> dict:
+    return {
+        "problem": problem.name,
+        "source": problem.source,
+        "valid": True,
+        "powertrain": problem.powertrain,
+        "bodies": [{"name": b.name, "mass_kg": b.mass, "cg_m": list(b.cg)} for b in problem.bodies],
+        "mounts": [
+            {
+                "name": m.name,
+                "connects": list(m.connects),
+                "position_m": list(m.position),
+                "stiffness_n_per_m": list(m.stiffness),
+                "loss_factor": m.loss_factor,
+            }
+            for m in problem.mounts
+        ],
+        "variants": [
+            {"name": s.variant.name, "dof": s.size, "free": list(s.dof_labels)} for s in systems
+        ],
+        "warnings": warnings,
+    }
+
+
+def format_check(problem: Problem, systems: list[System], warnings: list[str]) -> str:
+    lines = [
+        f"{problem.source}: valid",
+        f"  name:       {problem.name}",
+        f"  powertrain: {problem.powertrain}",
+        "  bodies:",
+    ]
+    for body in problem.bodies:
+        cg = ", ".join(f"{1000 * c:g}" for c in body.cg)
+        lines.append(f"    {body.name:<12} {body.mass:g} kg, CG ({cg}) mm")
+    lines.append(f"  mounts:     {len(problem.mounts)}")
+    for mount in problem.mounts:
+        k = ", ".join(f"{s / 1000:g}" for s in mount.stiffness)
+        lines.append(f"    {mount.name:<12} {' - '.join(mount.connects):<16} k = ({k}) N/mm")
+    lines.append("  variants:")
+    for system in systems:
+        lines.append(f"    {system.variant.name:<12} {system.size} DOF")
+    lines.append(f"  warnings:   {len(warnings)}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,58 @@
+"""Studies built on the modal analysis: the variant comparison of Table 7."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .modal import analyse, body_modes
+from .model import build_system
+from .problem import Problem
+
+
+@dataclass(frozen=True)
+class ComparedMode:
+    direction: str
+    mode_index: int  # 0-based, in the variant's frequency order
+    frequency_hz: float
+    decoupling: float
+    reference_frequency_hz: float | None
+    reference_decoupling: float | None
+
+    @property
+    def frequency_deviation(self) -> float | None:
+        """(ours - reference) / reference."""
+        if self.reference_frequency_hz is None:
+            return None
+        return self.frequency_hz / self.reference_frequency_hz - 1
+
+
+@dataclass(frozen=True)
+class VariantModes:
+    variant: str
+    dof: int
+    modes: tuple[ComparedMode, ...]
+
+
+def compare_variants(problem: Problem) -> list[VariantModes]:
+    """The powertrain modes of every variant, beside the problem's reference values."""
+    comparisons = []
+    for variant in problem.variants:
+        system = build_system(problem, variant)
+        reference = problem.reference.get(variant.name)
+        modes = tuple(
+            ComparedMode(
+                direction=tracked.direction,
+                mode_index=tracked.mode_index,
+                frequency_hz=tracked.frequency_hz,
+                decoupling=tracked.decoupling,
+                reference_frequency_hz=reference.frequencies_hz.get(tracked.direction)
+                if reference
+                else None,
+                reference_decoupling=reference.decoupling.get(tracked.direction)
+                if reference
+                else None,
+            )
+            for tracked in body_modes(analyse(system), problem.powertrain)
+        )
+        comparisons.append(VariantModes(variant.name, system.size, modes))
+    return comparisons

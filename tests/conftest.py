@@ -1,0 +1,45 @@
+"""Shared fixtures. Physics tests use independent oracles; CLI tests run the real script."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mountopt.schema import load_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+OEM = ROOT / "problems" / "oem.yaml"
+MOUNTOPT = Path(sys.executable).parent / "mountopt"
+
+# Exudyn 1.13.6 on problems/oem.yaml, quoted in DATA_NOTES.md (Hz, sorted).
+EXUDYN_OEM_HZ = {
+    "6dof": [4.9168, 6.8425, 8.0623, 8.3950, 13.6196, 15.9772],
+    "12dof": [
+        0.7662,
+        0.8360,
+        1.3963,
+        1.8769,
+        2.3410,
+        2.6224,
+        5.4020,
+        7.0994,
+        9.6567,
+        9.8481,
+        14.0196,
+        16.0341,
+    ],
+}
+
+
+@pytest.fixture(scope="session")
+def oem():
+    return load_problem(OEM)
+
+
+def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(MOUNTOPT), *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=120
+    )

@@ -1,0 +1,221 @@
+"""The command line, run as the real console script: outputs, errors and exit codes."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+import yaml
+from conftest import EXUDYN_OEM_HZ, OEM, run_cli
+
+
+def test_modes_json_gives_the_independent_6dof_frequencies_to_4_decimals():
+    result = run_cli("modes", OEM, "--variant", "6dof", "--json")
+    assert result.returncode == 0, result.stderr
+    document = json.loads(result.stdout)
+    assert document["variant"] == "6dof" and document["dof"] == 6
+    frequencies = [round(m["frequency_hz"], 4) for m in document["modes"]]
+    assert frequencies == EXUDYN_OEM_HZ["6dof"]
+    for mode in document["modes"]:
+        assert set(mode) == {"index", "frequency_hz", "body", "direction", "decoupling", "energy"}
+        assert sum(mode["energy"].values()) == pytest.approx(1.0)
+        assert mode["decoupling"] == pytest.approx(mode["energy"][f"engine.{mode['direction']}"])
+    assert "triangle inequality" in result.stderr  # the warning goes to stderr
+
+
+def test_modes_table_lists_every_mode_of_the_default_variant():
+    result = run_cli("modes", OEM)
+    assert result.returncode == 0, result.stderr
+    assert "variant 12dof: 12 DOF" in result.stdout
+    for frequency in EXUDYN_OEM_HZ["12dof"]:
+        assert f"{frequency:.4f}" in result.stdout
+
+
+def test_compare_prints_table_7_beside_ours():
+    result = run_cli("compare", OEM)
+    assert result.returncode == 0, result.stderr
+    for published in ("6.4363", "9.0520", "10.2849", "8.1236", "79.99", "61.7"):
+        assert published in result.stdout
+    document = json.loads(run_cli("compare", OEM, "--json").stdout)
+    six = next(v for v in document["variants"] if v["variant"] == "6dof")
+    assert sorted(round(m["frequency_hz"], 4) for m in six["modes"]) == EXUDYN_OEM_HZ["6dof"]
+    x = next(m for m in six["modes"] if m["direction"] == "x")
+    assert x["reference_frequency_hz"] == 6.4363
+    assert x["frequency_deviation"] == pytest.approx(x["frequency_hz"] / 6.4363 - 1)
+
+
+def test_check_summarizes_a_valid_file():
+    result = run_cli("check", OEM)
+    assert result.returncode == 0
+    assert "valid" in result.stdout and "12dof" in result.stdout
+    document = json.loads(run_cli("check", OEM, "--json").stdout)
+    assert [v["dof"] for v in document["variants"]] == [12, 9, 6]
+    assert any("triangle inequality" in w for w in document["warnings"])
+
+
+def test_every_command_has_help():
+    for command in ("modes", "compare", "check"):
+        result = run_cli(command, "--help")
+        assert result.returncode == 0 and "PROBLEM" in result.stdout
+
+
+def _oem_document() -> dict:
+    return yaml.safe_load(OEM.read_text())
+
+
+def _edit(change):
+    document = copy.deepcopy(_oem_document())
+    change(document)
+    return yaml.safe_dump(document, sort_keys=False)
+
+
+def _set(path, value):
+    def change(document):
+        target = document
+        for key in path[:-1]:
+            target = target[key]
+        target[path[-1]] = value
+
+    return change
+
+
+BAD_DOCUMENTS = {
+    "short vector": (
+        _set(["mounts", 1, "stiffness"], [85, 166]),
+        "mounts[1].stiffness: expected 3 numbers, got 2",
+    ),
+    "text for a number": (
+        _set(["bodies", "engine", "mass"], "heavy"),
+        "bodies.engine.mass: expected a number",
+    ),
+    "not finite": (
+        _set(["mounts", 0, "position"], [1090.1, float("nan"), 272.4]),
+        "mounts[0].position: expected a finite number",
+    ),
+    "negative stiffness": (
+        _set(["mounts", 2, "stiffness"], [39, -176, 168]),
+        "mounts[2].stiffness: expected numbers >= 0",
+    ),
+    "zero mass": (_set(["bodies", "body", "mass"], 0), "bodies.body.mass:"),
+    "unknown key": (
+        _set(["mounts", 0, "stifness"], [1, 2, 3]),
+        "mounts[0]: unknown key 'stifness' (did you mean 'stiffness'?)",
+    ),
+    "missing field": (
+        lambda d: d["bodies"]["engine"].pop("cg"),
+        "bodies.engine.cg: required field is missing",
+    ),
+    "duplicate mount": (
+        _set(["mounts", 1, "name"], "left"),
+        "mounts[1].name: 'left' is already the name of mounts[0]",
+    ),
+    "unknown body": (
+        _set(["mounts", 2, "connects"], ["engine", "chassis"]),
+        "mounts[2].connects[1]: unknown body 'chassis'",
+    ),
+    "self connection": (
+        _set(["mounts", 2, "connects"], ["engine", "engine"]),
+        "mounts[2].connects: an element must join two different bodies",
+    ),
+    "ground as body": (
+        _set(
+            ["bodies", "ground"],
+            {"mass": 1, "cg": [0, 0, 0], "inertia": {"xx": 1, "yy": 1, "zz": 1}},
+        ),
+        "bodies.ground: 'ground' is reserved",
+    ),
+    "variant body": (
+        _set(["variants", "6dof", "free"], {"motor": "all"}),
+        "variants.6dof.free.motor: unknown body 'motor'",
+    ),
+    "variant dof": (
+        _set(["variants", "9dof", "free", "body"], ["x", "yaw"]),
+        "variants.9dof.free.body",
+    ),
+    "not orthonormal": (
+        _set(
+            ["mounts", 0, "orientation"], {"u": [0, 90, -90], "v": [0, 90, 90], "w": [90, -90, 0]}
+        ),
+        "mounts[0].orientation: the axes u, v, w are not orthonormal",
+    ),
+    "left-handed": (
+        _set(
+            ["mounts", 0, "orientation"], {"u": [0, 90, 90], "v": [90, 0, 90], "w": [90, 90, 180]}
+        ),
+        "mounts[0].orientation: the axes u, v, w form a left-handed frame",
+    ),
+    "units": (_set(["units", "length"], "m"), "units.length: expected 'mm', got 'm'"),
+    "reference variant": (
+        _set(["reference", "24dof"], {"frequencies_hz": {"x": 1}}),
+        "reference.24dof: unknown variant '24dof'",
+    ),
+    "inertia not positive definite": (
+        _set(["bodies", "engine", "inertia"], {"xx": 1, "yy": 1, "zz": 1, "xy": 2}),
+        "bodies.engine.inertia: the tensor is not positive definite",
+    ),
+    "empty mounts": (_set(["mounts"], []), "mounts: must not be empty"),
+    "top level list": (lambda d: None, None),
+}
+
+
+def _bad_text(name: str) -> str:
+    change, _ = BAD_DOCUMENTS[name]
+    if name == "top level list":
+        return "- just\n- a list\n"
+    return _edit(change)
+
+
+@pytest.mark.parametrize("name", sorted(BAD_DOCUMENTS))
+def test_bad_input_names_the_field_and_exits_2(tmp_path, name):
+    path = tmp_path / "bad.yaml"
+    path.write_text(_bad_text(name))
+    expected = BAD_DOCUMENTS[name][1] or "expected a mapping of fields at the top"
+    for command in ("check", "modes") if name == "short vector" else ("modes",):
+        result = run_cli(command, path, "--json")
+        assert result.returncode == 2, result.stderr
+        assert expected in result.stderr
+        assert "Traceback" not in result.stderr
+        assert result.stdout == ""
+
+
+RAW_BAD_FILES = {
+    "syntax": ("bodies: [\n", "YAML syntax error at line 2"),
+    "duplicate key": (
+        OEM.read_text().replace("    mass: 168.8\n", "    mass: 168.8\n    mass: 1\n"),
+        "key 'mass' appears twice",
+    ),
+    "python object": ("name: !!python/object/apply:os.system ['true']\n", "YAML syntax error"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(RAW_BAD_FILES))
+def test_malformed_yaml_reports_the_line_and_exits_2(tmp_path, name):
+    text, expected = RAW_BAD_FILES[name]
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    result = run_cli("modes", path, "--json")
+    assert result.returncode == 2
+    assert expected in result.stderr and "line" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_unknown_variant_and_missing_file_exit_2(tmp_path):
+    result = run_cli("modes", OEM, "--variant", "24dof")
+    assert result.returncode == 2 and "unknown variant '24dof'" in result.stderr
+    result = run_cli("modes", tmp_path / "nothing.yaml")
+    assert result.returncode == 2 and "cannot read the problem file" in result.stderr
+
+
+def test_a_free_dof_that_nothing_holds_warns_and_still_runs(tmp_path):
+    def detach(document):
+        document["mounts"] = [m for m in document["mounts"] if m["connects"][1] != "ground"]
+
+    path = tmp_path / "floating.yaml"
+    path.write_text(_edit(detach))
+    result = run_cli("modes", path, "--json")
+    assert result.returncode == 0
+    assert "no element holds" in result.stderr and "6 zero-frequency mode(s)" in result.stderr
+    frequencies = [m["frequency_hz"] for m in json.loads(result.stdout)["modes"]]
+    np.testing.assert_allclose(frequencies[:6], 0.0, atol=1e-3)
