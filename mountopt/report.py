@@ -87,7 +87,7 @@ def format_modes(system: System, result: ModalResult) -> str:
             f"{mode.index + 1:>4}  {mode.frequency_hz:9.4f}  {dominant:<12} "
             f"{100 * mode.decoupling:6.1f}  |{energy}"
         )
-    return "\n".join(lines) + "\n"
+    return "\n".join(line.rstrip() for line in lines) + "\n"
 
 
 # --- variant comparison -----------------------------------------------------------------------
@@ -143,8 +143,8 @@ def _comparison_block(
         for comparison in comparisons:
             mode = next((m for m in comparison.modes if m.direction == direction), None)
             cells.append(("".join(row(mode, width)) if mode else "").ljust(block + 2))
-        lines.append(f"{direction:<6}" + "".join(cells))
-    return lines
+        lines.append((f"{direction:<6}" + "".join(cells)).rstrip())
+    return [line.rstrip() for line in lines]
 
 
 def format_comparison(problem: Problem, comparisons: list[VariantModes]) -> str:
