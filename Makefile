@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 solve: install
-	$(BIN)/mountopt modes problems/oem.yaml
+	$(BIN)/mountopt solve problems/oem.yaml
 
 test: install
 	$(BIN)/python -m pytest -q

@@ -6,11 +6,14 @@ go to stderr, so that with `--json` stdout holds exactly one JSON document.
 
 from __future__ import annotations
 
+import os
 import sys
+from collections.abc import Iterable
+from pathlib import Path
 
 import click
 
-from . import report
+from . import optimize, outputs, report, solvers
 from .errors import InputError
 from .modal import analyse, unheld_directions
 from .model import System, build_system
@@ -18,6 +21,7 @@ from .problem import Problem
 from .schema import load_problem
 from .studies import compare_variants
 
+EXIT_NOT_OPTIMAL = 1
 EXIT_INPUT_ERROR = 2
 
 
@@ -131,6 +135,87 @@ def check(problem: str, as_json: bool) -> None:
         report.format_check(loaded, systems, warnings),
         as_json,
     )
+
+
+def _progress(label: str, enabled: bool):
+    """A progress bar on a terminal's stderr; nothing otherwise."""
+
+    def wrap(items: list) -> Iterable:
+        if not enabled or len(items) < 2 or not sys.stderr.isatty():
+            yield from items
+            return
+        with click.progressbar(items, label=label, file=sys.stderr) as bar:
+            yield from bar
+
+    return wrap
+
+
+def default_out(problem: str) -> Path:
+    return Path("results") / Path(problem).stem
+
+
+@main.command()
+@problem_argument
+@click.option(
+    "--solver",
+    help="ipopt (default), sqpmethod (SQP with a BFGS Hessian, the NLPQL analogue), "
+    "sqpmethod-exact, or any CasADi nlpsol plugin such as uno or blocksqp. Overrides the "
+    "file's optimization.solver.name.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    help="Folder for solution.json, report.md, decoupling.png and optimized.yaml "
+    "(default: results/<problem file stem>/).",
+)
+@click.option(
+    "--starts",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Seeded random starts inside the bounds, besides the initial design.",
+)
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the random starts.")
+@click.option("--verbose", is_flag=True, help="Show the solver's own output on stderr.")
+@json_option
+def solve(
+    problem: str,
+    solver: str | None,
+    out: str | None,
+    starts: int,
+    seed: int,
+    verbose: bool,
+    as_json: bool,
+) -> None:
+    """Optimize mount stiffness and position for decoupling (the file's `optimization` block).
+
+    Maximizes the tracked engine modes' decoupling rates, with their frequencies in the band
+    and apart by the minimum separation, as one CasADi NLP with exact derivatives. The optimum
+    is re-analysed numerically, and those frequencies and rates are what is reported. Exit
+    code 0 means optimal and verified; 1 means anything else (the files are still written,
+    and marked); 2 means bad input.
+    """
+    loaded = _load(problem)
+    prepared = optimize.prepare(loaded, solver)  # validates the block and the solver first
+    progress = _progress("starts", enabled=not as_json)
+    stdout_to = sys.stderr.fileno() if verbose else os.open(os.devnull, os.O_WRONLY)
+    try:
+        solution = solvers.isolated(
+            optimize.multi_start, loaded, starts, seed, solver, progress, stdout_to=stdout_to
+        )
+    except solvers.SolverCrash as crash:
+        solution = optimize.failed_solution(loaded, solver, f"{prepared.settings.solver}: {crash}")
+    written = outputs.write_solution(solution, loaded, Path(out) if out else default_out(problem))
+    if not as_json:
+        click.echo(report.format_solution(solution, loaded))
+        click.echo("wrote " + ", ".join(str(path) for path in written))
+    else:
+        click.echo(report.to_json(report.solution_document(solution)), nl=False)
+    if solution.status != "optimal":
+        click.echo(
+            f"error: the solve is not optimal: {solution.status}: {solution.message}", err=True
+        )
+        sys.exit(EXIT_NOT_OPTIMAL)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -16,6 +16,9 @@ class InputError(Exception):
         self.messages = tuple(messages)
         super().__init__("\n".join(self.messages))
 
+    def __reduce__(self):  # survives the pipe from a solver's child process
+        return (InputError, (self.messages,))
+
 
 def field_message(path: str, message: str) -> str:
     return f"{path}: {message}" if path else message

@@ -83,6 +83,7 @@ class Reference:
 
     frequencies_hz: dict[str, float] = field(default_factory=dict)
     decoupling: dict[str, float] = field(default_factory=dict)  # fractions 0-1
+    optimized_decoupling: dict[str, float] = field(default_factory=dict)  # after optimization
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,8 @@ class Problem:
     variants: tuple[Variant, ...]
     powertrain: str
     reference: dict[str, Reference] = field(default_factory=dict)
+    optimization: Optimization | None = None
+    excitations: dict[str, Excitation] = field(default_factory=dict)
     source: str = ""  # the file it came from, for messages
     warnings: tuple[str, ...] = ()  # physically odd but legal input, found when loading
 
@@ -115,3 +118,53 @@ class Problem:
                 return variant
         known = ", ".join(v.name for v in self.variants)
         raise InputError([f"variant: unknown variant '{name}' (the problem defines: {known})"])
+
+
+@dataclass(frozen=True)
+class Load:
+    """Harmonic force (N) and moment (N m) amplitudes at a body's CG, all in phase."""
+
+    body: str
+    force: tuple[float, float, float]
+    moment: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Excitation:
+    name: str
+    frequency_hz: float
+    loads: tuple[Load, ...]
+
+
+@dataclass(frozen=True)
+class DesignVariable:
+    """One design path of the file (`mounts.left.position`), with bounds, in SI units.
+
+    `parameters` names the scalar model parameters it sets, one per component; `to_file` turns
+    an SI value back into the file's units (e.g. 1000 for m -> mm).
+    """
+
+    path: str
+    parameters: tuple[str, ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    initial: tuple[float, ...]
+    to_file: float
+    scalar: bool  # the path names one component, so the file value is a number, not a list
+
+
+@dataclass(frozen=True)
+class Optimization:
+    """The `optimization` block: variables, constraints, objective weights and solver."""
+
+    variant: str | None
+    variables: tuple[DesignVariable, ...]
+    frequency_band_hz: tuple[float, float] | None = (5.0, 15.0)
+    min_separation_hz: float | None = 1.0
+    mode_order: tuple[str, ...] | None = None  # tracked directions, ascending in frequency
+    decoupling_weight: float = 1.0
+    response_weight: float = 0.0
+    response_excitation: str | None = None
+    response_body: str | None = None
+    solver: str = "ipopt"
+    solver_options: dict = field(default_factory=dict)

@@ -24,6 +24,9 @@ def write_atomic(path: str | Path, content: str | bytes) -> Path:
     try:
         with os.fdopen(handle, "wb") as stream:
             stream.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)  # mkstemp's 0600 is not what a results file wants
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
@@ -234,4 +237,177 @@ def format_check(problem: Problem, systems: list[System], warnings: list[str]) -
     for system in systems:
         lines.append(f"    {system.variant.name:<12} {system.size} DOF")
     lines.append(f"  warnings:   {len(warnings)}")
+    return "\n".join(lines) + "\n"
+
+
+# --- optimization ---------------------------------------------------------------------------
+
+
+def _tracked_mode_documents(report, powertrain: str) -> list[dict]:
+    return [
+        {
+            "index": mode.index + 1,
+            "frequency_hz": mode.frequency_hz,
+            "body": powertrain,
+            "direction": mode.direction,
+            "decoupling": mode.decoupling,
+            "energy": mode.energy,
+        }
+        for mode in report.modes
+    ]
+
+
+def solution_document(solution) -> dict:
+    """The `solve --json` document; frequencies and rates are the verified ones."""
+    return {
+        "status": solution.status,
+        "solver": solution.solver,
+        "iterations": solution.iterations,
+        "wall_s": solution.wall_s,
+        "objective": solution.objective,
+        "objectives": {
+            "decoupling": solution.optimal.decoupling,
+            "body_response": solution.optimal.body_response_mm,
+        },
+        "design": solution.design,
+        "initial": {"modes": _tracked_mode_documents(solution.initial, solution.powertrain)},
+        "optimal": {"modes": _tracked_mode_documents(solution.optimal, solution.powertrain)},
+        "max_violation": solution.max_violation,
+        "message": solution.message,
+        "return_status": solution.return_status,
+        "problem": solution.problem,
+        "variant": solution.variant,
+        "build_s": solution.build_s,
+        "starts": solution.starts,
+        "units": {
+            "design": "file units (mm, N/mm)",
+            "body_response": "mm",
+            "max_violation": "Hz (band, separation) or fraction of range (design bounds)",
+        },
+    }
+
+
+def _percent(value: float | None) -> str:
+    return "-" if value is None else f"{100 * value:.2f}"
+
+
+def fig9_rows(solution, reference) -> list[list[str]]:
+    before = reference.decoupling if reference else {}
+    after = reference.optimized_decoupling if reference else {}
+    rows = []
+    for initial, optimal in zip(solution.initial.modes, solution.optimal.modes, strict=True):
+        d = initial.direction
+        rows.append(
+            [
+                d,
+                f"{initial.frequency_hz:.4f}",
+                f"{optimal.frequency_hz:.4f}",
+                _percent(initial.decoupling),
+                _percent(optimal.decoupling),
+                _percent(before.get(d)),
+                _percent(after.get(d)),
+            ]
+        )
+    return rows
+
+
+FIG9_HEADER = [
+    "mode",
+    "f before (Hz)",
+    "f after (Hz)",
+    "rate before %",
+    "rate after %",
+    "paper before %",
+    "paper after %",
+]
+
+
+def _text_table(header: list[str], rows: list[list[str]]) -> list[str]:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    line = "  ".join(h.rjust(w) for h, w in zip(header, widths, strict=True))
+    return [line, "-" * len(line)] + [
+        "  ".join(c.rjust(w) for c, w in zip(row, widths, strict=True)) for row in rows
+    ]
+
+
+def _markdown_table(header: list[str], rows: list[list[str]]) -> list[str]:
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + [
+        "| " + " | ".join(row) + " |" for row in rows
+    ]
+
+
+def format_solution(solution, problem: Problem) -> str:
+    reference = problem.reference.get(solution.variant)
+    lines = [
+        f"{problem.name}: decoupling optimization of variant {solution.variant}",
+        f"status: {solution.status} ({solution.message})",
+        f"solver: {solution.solver}, {solution.iterations} iterations, "
+        f"solve {solution.wall_s:.3f} s, set-up {solution.build_s:.3f} s"
+        + (f", {solution.starts} starts" if solution.starts > 1 else ""),
+        f"F1 = 6 - sum of rates: {solution.initial.decoupling:.6f} -> "
+        f"{solution.optimal.decoupling:.6f} (verified by the numeric modal analysis)",
+    ]
+    if solution.optimal.body_response_mm is not None:
+        lines.append(
+            f"F2 body CG displacement: {solution.initial.body_response_mm:.4g} -> "
+            f"{solution.optimal.body_response_mm:.4g} mm"
+        )
+    lines.append(f"max constraint violation: {solution.max_violation:.2e}")
+    lines += ["", "Engine modes before and after (Fig. 9):"]
+    lines += _text_table(FIG9_HEADER, fig9_rows(solution, reference))
+    return "\n".join(lines) + "\n"
+
+
+def design_rows(solution, problem: Problem) -> list[list[str]]:
+    rows = []
+    variables = problem.optimization.variables if problem.optimization else ()
+    for variable in variables:
+        value = solution.design[variable.path]
+        values = [value] if isinstance(value, float) else value
+        for k, number in enumerate(values):
+            rows.append(
+                [
+                    variable.path + ("" if len(values) == 1 else f"[{k}]"),
+                    f"{variable.initial[k] * variable.to_file:.6g}",
+                    f"{number:.6g}",
+                    f"{variable.lower[k] * variable.to_file:.6g} .. "
+                    f"{variable.upper[k] * variable.to_file:.6g}",
+                ]
+            )
+    return rows
+
+
+def solution_markdown(solution, problem: Problem, excitation_note: str) -> str:
+    reference = problem.reference.get(solution.variant)
+    optimal = "optimal and verified" if solution.status == "optimal" else "NOT OPTIMAL"
+    lines = [
+        f"# Decoupling optimization: {problem.name}",
+        "",
+        f"- **Status: {solution.status}** ({optimal}). {solution.message}",
+        f"- Solver: `{solution.solver}`, {solution.iterations} iterations, "
+        f"{solution.wall_s:.3f} s solve, {solution.build_s:.3f} s set-up, "
+        f"{solution.starts} start(s).",
+        f"- Variant `{solution.variant}`; the six `{solution.powertrain}` modes are tracked.",
+        f"- F1 = 6 - sum of decoupling rates: {solution.initial.decoupling:.6f} -> "
+        f"{solution.optimal.decoupling:.6f}. NLP objective (weighted, normalized): "
+        f"{solution.objective if solution.objective is None else f'{solution.objective:.8f}'}.",
+    ]
+    if solution.optimal.body_response_mm is not None:
+        lines.append(
+            f"- F2, the body CG displacement amplitude: {solution.initial.body_response_mm:.4g} ->"
+            f" {solution.optimal.body_response_mm:.4g} mm. {excitation_note}"
+        )
+    lines += [
+        f"- Max constraint violation, re-checked by the numeric modal analysis: "
+        f"{solution.max_violation:.2e}.",
+        "",
+        "Every frequency and rate below comes from a numeric modal analysis of the optimal design "
+        "(no NLP variable); the paper's columns are its Fig. 9 values.",
+        "",
+    ]
+    lines += _markdown_table(FIG9_HEADER, fig9_rows(solution, reference))
+    lines += ["", "## Design", ""]
+    lines += _markdown_table(
+        ["variable", "initial", "optimum", "bounds"], design_rows(solution, problem)
+    )
     return "\n".join(lines) + "\n"

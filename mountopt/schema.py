@@ -30,7 +30,11 @@ from .problem import (
     GROUND,
     INERTIA_KEYS,
     Body,
+    DesignVariable,
+    Excitation,
+    Load,
     Mount,
+    Optimization,
     Problem,
     Reference,
     Variant,
@@ -169,11 +173,67 @@ class VariantIn(StrictModel):
     free: dict[Name, FreeDofs]
 
 
+Percentages = dict[Direction, Annotated[NonNegativeNumber, Field(le=100)]]
+
+
 class ReferenceIn(StrictModel):
     frequencies_hz: dict[Direction, PositiveNumber] = Field(default_factory=dict)
-    decoupling_percent: dict[Direction, Annotated[NonNegativeNumber, Field(le=100)]] = Field(
-        default_factory=dict
-    )
+    decoupling_percent: Percentages = Field(default_factory=dict)
+    optimized_decoupling_percent: Percentages = Field(default_factory=dict)
+
+
+NumberOrVector = Annotated[float, BeforeValidator(_finite_number)] | list[Number]
+
+
+class VariableIn(StrictModel):
+    path: str
+    lower: NumberOrVector
+    upper: NumberOrVector
+    initial: NumberOrVector | None = None
+
+
+class ConstraintsIn(StrictModel):
+    frequency_band_hz: Annotated[tuple[float, float], _vector(2, minimum=0.0)] | None = (5.0, 15.0)
+    min_separation_hz: NonNegativeNumber | None = 1.0
+    mode_order: list[Direction] | None = None
+
+
+class DecouplingIn(StrictModel):
+    weight: NonNegativeNumber = 1.0
+
+
+class BodyResponseIn(StrictModel):
+    weight: NonNegativeNumber = 0.0
+    excitation: Name | None = None
+    body: Name | None = None
+
+
+class ObjectiveIn(StrictModel):
+    decoupling: DecouplingIn = Field(default_factory=DecouplingIn)
+    body_response: BodyResponseIn = Field(default_factory=BodyResponseIn)
+
+
+class SolverIn(StrictModel):
+    name: str = "ipopt"
+    options: dict[str, Any] = Field(default_factory=dict)
+
+
+class OptimizationIn(StrictModel):
+    variant: Name | None = None
+    variables: Annotated[list[VariableIn], Field(min_length=1)]
+    constraints: ConstraintsIn = Field(default_factory=ConstraintsIn)
+    objective: ObjectiveIn = Field(default_factory=ObjectiveIn)
+    solver: SolverIn = Field(default_factory=SolverIn)
+
+
+class LoadIn(StrictModel):
+    force: Vector3 = (0.0, 0.0, 0.0)
+    moment: Vector3 = (0.0, 0.0, 0.0)
+
+
+class ExcitationIn(StrictModel):
+    frequency_hz: PositiveNumber
+    loads: Annotated[dict[Name, LoadIn], Field(min_length=1)]
 
 
 class ProblemIn(StrictModel):
@@ -184,6 +244,8 @@ class ProblemIn(StrictModel):
     mounts: Annotated[list[MountIn], Field(min_length=1)]
     variants: dict[Name, VariantIn] | None = None
     reference: dict[Name, ReferenceIn] = Field(default_factory=dict)
+    optimization: OptimizationIn | None = None
+    excitations: dict[Name, ExcitationIn] = Field(default_factory=dict)
 
 
 # --- YAML reading ---------------------------------------------------------------------------
@@ -450,9 +512,212 @@ def _references(document: ProblemIn) -> dict[str, Reference]:
         name: Reference(
             frequencies_hz=dict(reference.frequencies_hz),
             decoupling={k: v / 100 for k, v in reference.decoupling_percent.items()},
+            optimized_decoupling={
+                k: v / 100 for k, v in reference.optimized_decoupling_percent.items()
+            },
         )
         for name, reference in document.reference.items()
     }
+
+
+DESIGN_PATH = re.compile(
+    r"^mounts\.(?P<mount>[^.]+)\.(?P<field>position|stiffness|loss_factor)(?:\.(?P<part>[^.]+))?$"
+)
+DESIGN_FIELDS = {  # field -> (components, SI per file unit)
+    "position": (("x", "y", "z"), MM),
+    "stiffness": (("u", "v", "w"), N_PER_MM),
+    "loss_factor": ((), 1.0),
+}
+
+
+def _as_tuple(value: float | list[float] | None, count: int, what: str) -> tuple[float, ...]:
+    if value is None:
+        raise ValueError(f"{what}: required")
+    if isinstance(value, list):
+        if count == 1 or len(value) != count:
+            expected = "a number" if count == 1 else f"{count} numbers"
+            raise ValueError(f"expected {expected}, got a list of {len(value)}")
+        return tuple(value)
+    if count != 1:
+        raise ValueError(f"expected {count} numbers, got one")
+    return (float(value),)
+
+
+def _design_variable(
+    index: int, spec: VariableIn, mounts: dict[str, Mount]
+) -> tuple[DesignVariable | None, list[tuple[tuple, str]]]:
+    where = ("optimization", "variables", index)
+    match = DESIGN_PATH.match(spec.path)
+    if not match:
+        return None, [
+            (
+                (*where, "path"),
+                f"unknown path '{spec.path}'; a design path is mounts.<name>.position, "
+                "mounts.<name>.stiffness or mounts.<name>.loss_factor, optionally with one "
+                "component (.x/.y/.z or .u/.v/.w)",
+            )
+        ]
+    mount_name, field_name, part = match["mount"], match["field"], match["part"]
+    if mount_name not in mounts:
+        known = ", ".join(mounts)
+        return None, [((*where, "path"), f"no mount '{mount_name}' (known: {known})")]
+    components, to_si = DESIGN_FIELDS[field_name]
+    if part is not None and part not in components:
+        allowed = ", ".join(components) or "none"
+        return None, [
+            ((*where, "path"), f"'{field_name}' has no component '{part}' (components: {allowed})")
+        ]
+    mount = mounts[mount_name]
+    current = {
+        "position": dict(zip(components, mount.position, strict=False)),
+        "stiffness": dict(zip(components, mount.stiffness, strict=False)),
+        "loss_factor": {None: mount.loss_factor},
+    }[field_name]
+    chosen = (part,) if part else (components or (None,))
+    nominal = tuple(current[c] / to_si for c in chosen)
+    count = len(nominal)
+    errors: list[tuple[tuple, str]] = []
+    values = {}
+    for key in ("lower", "upper", "initial"):
+        raw = getattr(spec, key)
+        if raw is None and key == "initial":
+            values[key] = nominal
+            continue
+        try:
+            values[key] = _as_tuple(raw, count, key)
+        except ValueError as error:
+            errors.append(((*where, key), str(error)))
+    if errors:
+        return None, errors
+    lower, upper, initial = values["lower"], values["upper"], values["initial"]
+    if any(lo > hi for lo, hi in zip(lower, upper, strict=True)):
+        errors.append(((*where,), f"lower {list(lower)} exceeds upper {list(upper)}"))
+    elif any(not lo <= x <= hi for lo, x, hi in zip(lower, initial, upper, strict=True)):
+        source = "initial" if spec.initial is not None else "the nominal value"
+        errors.append(
+            (
+                (*where, "initial"),
+                f"{source} {list(initial)} lies outside the bounds {list(lower)} .. {list(upper)}",
+            )
+        )
+    prefix = f"mounts.{mount_name}.{field_name}"
+    parameters = tuple(prefix if c is None else f"{prefix}.{c}" for c in chosen)
+    variable = DesignVariable(
+        path=spec.path,
+        parameters=parameters,
+        lower=tuple(v * to_si for v in lower),
+        upper=tuple(v * to_si for v in upper),
+        initial=tuple(v * to_si for v in initial),
+        to_file=1.0 / to_si,
+        scalar=part is not None or not components,
+    )
+    return variable, errors
+
+
+def _excitations(parsed: ProblemIn) -> tuple[dict[str, Excitation], list[tuple[tuple, str]]]:
+    excitations, errors = {}, []
+    for name, excitation in parsed.excitations.items():
+        for body in excitation.loads:
+            if body not in parsed.bodies:
+                errors.append((("excitations", name, "loads", body), f"unknown body '{body}'"))
+        excitations[name] = Excitation(
+            name,
+            excitation.frequency_hz,
+            tuple(Load(body, load.force, load.moment) for body, load in excitation.loads.items()),
+        )
+    return excitations, errors
+
+
+def _optimization(
+    parsed: ProblemIn, mounts: list[Mount], bodies: list[Body], variants: list[Variant]
+) -> tuple[Optimization | None, list[tuple[tuple, str]]]:
+    spec = parsed.optimization
+    if spec is None:
+        return None, []
+    errors: list[tuple[tuple, str]] = []
+    by_name = {m.name: m for m in mounts}
+    variables, claimed = [], {}
+    for index, item in enumerate(spec.variables):
+        variable, problems = _design_variable(index, item, by_name)
+        errors += problems
+        if variable is None:
+            continue
+        for parameter in variable.parameters:
+            if parameter in claimed:
+                errors.append(
+                    (
+                        ("optimization", "variables", index, "path"),
+                        f"'{parameter}' is already set by "
+                        f"optimization.variables[{claimed[parameter]}]",
+                    )
+                )
+            claimed.setdefault(parameter, index)
+        variables.append(variable)
+    variant_names = [v.name for v in variants]
+    variant = spec.variant if spec.variant is not None else variant_names[0]
+    if variant not in variant_names:
+        errors.append(
+            (
+                ("optimization", "variant"),
+                f"unknown variant '{variant}' (known: {', '.join(variant_names)})",
+            )
+        )
+        return None, errors
+    free = next(v for v in variants if v.name == variant).free
+    powertrain = parsed.powertrain or bodies[0].name
+    tracked = free.get(powertrain, ())
+    constraints = spec.constraints
+    band = constraints.frequency_band_hz
+    if band is not None and band[0] >= band[1]:
+        errors.append(
+            (
+                ("optimization", "constraints", "frequency_band_hz"),
+                f"the lower edge {band[0]:g} Hz must lie below the upper {band[1]:g} Hz",
+            )
+        )
+    order = constraints.mode_order
+    if order is not None and sorted(order) != sorted(tracked):
+        errors.append(
+            (
+                ("optimization", "constraints", "mode_order"),
+                f"must list each tracked direction of '{powertrain}' once: {', '.join(tracked)}",
+            )
+        )
+    response = spec.objective.body_response
+    response_body = response.body
+    if response.weight > 0 or response.excitation is not None:
+        where = ("optimization", "objective", "body_response")
+        if response.excitation is None:
+            errors.append(((*where, "excitation"), "required when the weight is above 0"))
+        elif response.excitation not in parsed.excitations:
+            known = ", ".join(parsed.excitations) or "none defined"
+            errors.append(
+                ((*where, "excitation"), f"unknown excitation '{response.excitation}' ({known})")
+            )
+        if response_body is None:
+            others = [b for b in bodies if b.name != powertrain and free.get(b.name)]
+            response_body = max(others, key=lambda b: b.mass).name if others else None
+        if response_body is None or not free.get(response_body):
+            errors.append(
+                (
+                    (*where, "body"),
+                    f"needs a body with free DOFs in variant '{variant}' other than the powertrain",
+                )
+            )
+    optimization = Optimization(
+        variant=variant,
+        variables=tuple(variables),
+        frequency_band_hz=band,
+        min_separation_hz=constraints.min_separation_hz,
+        mode_order=tuple(order) if order else None,
+        decoupling_weight=spec.objective.decoupling.weight,
+        response_weight=response.weight,
+        response_excitation=response.excitation,
+        response_body=response_body,
+        solver=spec.solver.name,
+        solver_options=dict(spec.solver.options),
+    )
+    return optimization, errors
 
 
 def problem_from_document(
@@ -471,6 +736,13 @@ def problem_from_document(
     mounts, mount_errors = _mounts(parsed)
     if body_errors or mount_errors:
         raise InputError([_located(loc, msg, lines) for loc, msg in body_errors + mount_errors])
+    variants = _variants(parsed)
+    excitations, excitation_errors = _excitations(parsed)
+    optimization, optimization_errors = _optimization(parsed, mounts, bodies, variants)
+    if excitation_errors or optimization_errors:
+        raise InputError(
+            [_located(loc, msg, lines) for loc, msg in excitation_errors + optimization_errors]
+        )
     warnings = [w for w in map(_inertia_warning, bodies) if w]
     warnings += [
         f"mounts[{i}].loss_factor: {m.loss_factor:g} is unusually high for rubber (0.05-0.3)"
@@ -481,9 +753,11 @@ def problem_from_document(
         name=parsed.name,
         bodies=tuple(bodies),
         mounts=tuple(mounts),
-        variants=tuple(_variants(parsed)),
+        variants=tuple(variants),
         powertrain=parsed.powertrain or bodies[0].name,
         reference=_references(parsed),
+        optimization=optimization,
+        excitations=excitations,
         source=source,
         warnings=tuple(warnings),
     )
@@ -498,3 +772,72 @@ def load_problem(path: str | Path) -> Problem:
         raise InputError([f"{path}: cannot read the problem file ({error})"]) from None
     document, lines = read_yaml(text, str(path))
     return problem_from_document(document, str(path), lines)
+
+
+# --- writing values back into a problem file ------------------------------------------------
+
+
+def _mapping_value(node: yaml.Node, key: str) -> yaml.Node | None:
+    if isinstance(node, yaml.MappingNode):
+        for key_node, value_node in node.value:
+            if key_node.value == key:
+                return value_node
+    return None
+
+
+def _mount_node(root: yaml.Node, name: str) -> yaml.MappingNode:
+    mounts = _mapping_value(root, "mounts")
+    for item in mounts.value if isinstance(mounts, yaml.SequenceNode) else []:
+        name_node = _mapping_value(item, "name")
+        if name_node is not None and name_node.value == name:
+            return item
+    raise InputError([f"mounts: no mount '{name}' in the file"])
+
+
+def _number(value: float) -> str:
+    return f"{value:.12g}"
+
+
+def _insertion(mount: yaml.MappingNode, text: str, key: str, value: float) -> tuple[int, str]:
+    """Where and what to insert for a key the mount does not have yet."""
+    if mount.flow_style:
+        closing = mount.end_mark.index - 1  # the '}'
+        return closing, f", {key}: {_number(value)}"
+    last_key = mount.value[-1][0]
+    indent = " " * last_key.start_mark.column
+    end = mount.value[-1][1].end_mark.index
+    line_end = text.find("\n", end)
+    line_end = len(text) if line_end < 0 else line_end
+    return line_end, f"\n{indent}{key}: {_number(value)}"
+
+
+def write_design_values(text: str, values: dict[str, float | list[float]], header: str) -> str:
+    """The problem file's text with design values (file units, by path) written in place.
+
+    Only the numbers change: comments, layout and every other value stay as they are.
+    """
+    root = yaml.compose(text, Loader=yaml.SafeLoader)
+    edits: list[tuple[int, int, str]] = []
+    for path, value in values.items():
+        match = DESIGN_PATH.match(path)
+        if match is None:
+            raise InputError([f"{path}: not a design path"])
+        mount = _mount_node(root, match["mount"])
+        field_name, part = match["field"], match["part"]
+        node = _mapping_value(mount, field_name)
+        numbers = value if isinstance(value, list) else [value]
+        if node is None:
+            index, addition = _insertion(mount, text, field_name, numbers[0])
+            edits.append((index, index, addition))
+        elif isinstance(node, yaml.SequenceNode):
+            components = DESIGN_FIELDS[field_name][0]
+            chosen = [components.index(part)] if part else range(len(node.value))
+            for position, number in zip(chosen, numbers, strict=True):
+                item = node.value[position]
+                edits.append((item.start_mark.index, item.end_mark.index, _number(number)))
+        else:
+            edits.append((node.start_mark.index, node.end_mark.index, _number(numbers[0])))
+    for start, end, replacement in sorted(edits, reverse=True):
+        text = text[:start] + replacement + text[end:]
+    comment = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines())
+    return comment + text

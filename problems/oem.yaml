@@ -68,5 +68,36 @@ reference:                       # published values (Table 7, section 4.4), show
   9dof:  {frequencies_hz: {x: 6.4711, y: 6.0831, z: 9.0520, rx: 13.4880, ry: 12.5404, rz: 7.8392}}
   12dof:
     frequencies_hz: {x: 6.9723, y: 8.1630, z: 10.2849, rx: 13.6062, ry: 13.0689, rz: 8.12358}
-    # Fig. 9, before optimization
+    # Fig. 9 and section 4.4: the decoupling rates before and after the NLPQL optimization
     decoupling_percent: {x: 79.99, y: 61.745, z: 69.463, rx: 88.927, ry: 93.902, rz: 77.445}
+    optimized_decoupling_percent: {x: 80.505, y: 70.594, z: 70.438, rx: 90.013, ry: 98.017, rz: 95.407}
+
+# The decoupling optimization of section 4.3: mount stiffness and position of the three
+# engine mounts, on the 12-DOF system. Bounds exactly as the paper gives them: +-10 mm around
+# each nominal position and +-30 % around each stiffness. Values are in the file's units.
+optimization:
+  variant: 12dof
+  variables:
+    - {path: mounts.left.position,   lower: [1080.1, -160.2, 262.4], upper: [1100.1, -140.2, 282.4]}
+    - {path: mounts.right.position,  lower: [1973.4, -82.7, 327.6],  upper: [1993.4, -62.7, 347.6]}
+    - {path: mounts.rear.position,   lower: [1339.5, 164.1, -124.1], upper: [1359.5, 184.1, -104.1]}
+    - {path: mounts.left.stiffness,  lower: [28, 112, 109.2],        upper: [52, 208, 202.8]}
+    - {path: mounts.right.stiffness, lower: [59.5, 116.2, 73.5],     upper: [110.5, 215.8, 136.5]}
+    - {path: mounts.rear.stiffness,  lower: [27.3, 123.2, 117.6],    upper: [50.7, 228.8, 218.4]}
+    # A single component works too, e.g. {path: mounts.rear.stiffness.w, lower: 120, upper: 200}.
+  constraints:
+    frequency_band_hz: [5, 15]   # on the six tracked engine modes (Eq. 43)
+    min_separation_hz: 1.0       # between neighbours in the starting frequency order
+    # mode_order: [x, rx, z, y, rz, ry]   # optional: fix the order instead
+  objective:
+    decoupling: {weight: 1.0}    # F1 = 6 - sum of the six decoupling rates (Eq. 41)
+    # F2 (Eq. 42): the car body's CG displacement amplitude under `excitation`; see README.
+    body_response: {weight: 0.0, excitation: idle, body: body}
+  solver: {name: ipopt, options: {}}   # options pass through to CasADi's nlpsol
+
+excitations:
+  # ASSUMED, not from the paper (it gives no magnitudes): at the 750 rpm idle of a four-cylinder
+  # four-stroke engine, the second engine order is 25 Hz: a vertical second-order unbalanced
+  # inertia force and a fluctuating roll torque about the crankshaft, here taken along Y.
+  # Amplitudes in N and N*m at the engine CG, in phase.
+  idle: {frequency_hz: 25, loads: {engine: {force: [0, 0, 100], moment: [0, 50, 0]}}}

@@ -1,0 +1,212 @@
+"""NLP solver back-ends by name, their default options, status mapping and crash isolation.
+
+`ipopt` is the default. `sqpmethod` is CasADi's SQP with a quasi-Newton (BFGS) Hessian, the
+closest analogue of NLPQL; `sqpmethod-exact` uses the exact Hessian with a regularized
+(convexified) QP. Any other CasADi nlpsol plugin works by name (uno, blocksqp,
+feasiblesqpmethod, ...), with the problem file's `solver.options` merged over the defaults.
+"""
+
+from __future__ import annotations
+
+import copy
+import multiprocessing
+import os
+import signal
+import sys
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .errors import InputError
+
+_QUIET_SQP = {
+    "print_header": False,
+    "print_iteration": False,
+    "print_status": False,
+    "print_time": False,
+}
+PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
+    "ipopt": ("ipopt", {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}}),
+    "sqpmethod": (
+        "sqpmethod",
+        {
+            **_QUIET_SQP,
+            "hessian_approximation": "limited-memory",
+            "qpsol": "qpoases",
+            "qpsol_options": {"printLevel": "none", "error_on_fail": False},
+            "max_iter": 300,
+        },
+    ),
+    "sqpmethod-exact": (
+        "sqpmethod",
+        {
+            **_QUIET_SQP,
+            "convexify_strategy": "regularize",
+            "qpsol": "qpoases",
+            "qpsol_options": {"printLevel": "none", "error_on_fail": False},
+            "max_iter": 300,
+        },
+    ),
+    "uno": ("uno", {"print_time": False, "uno": {"logger": "SILENT"}}),
+    "blocksqp": (
+        "blocksqp",
+        {
+            "schur": False,
+            "print_header": False,
+            "print_iteration": False,
+            "print_maxit_reached": False,
+            "print_time": False,
+            "qpsol_options": {"printLevel": "none"},
+        },
+    ),
+    "feasiblesqpmethod": ("feasiblesqpmethod", {**_QUIET_SQP}),
+}
+
+
+@dataclass(frozen=True)
+class SolverRun:
+    """What a solver returned, mapped onto our four statuses (before verification)."""
+
+    status: str  # "optimal" | "infeasible" | "not_converged" | "failed"
+    solver: str
+    return_status: str
+    iterations: int
+    wall_s: float
+    x: np.ndarray | None
+    objective: float | None
+    message: str = ""
+    evaluations: int = 0
+
+
+def _merge(base: dict, override: dict) -> dict:
+    merged = copy.deepcopy(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def resolve(name: str, options: dict | None = None, where: str = "solver") -> tuple[str, dict]:
+    """The CasADi plugin and options for a solver name; an unknown name is an InputError."""
+    plugin, defaults = PRESETS.get(name, (name, {}))
+    if not ca.has_nlpsol(plugin):
+        known = ", ".join(PRESETS)
+        raise InputError(
+            [
+                f"{where}: unknown solver '{name}' (presets: {known}; or any CasADi nlpsol plugin "
+                "installed here)"
+            ]
+        )
+    return plugin, _merge(defaults, options or {})
+
+
+def build(nlp: dict, name: str, options: dict | None = None) -> ca.Function:
+    plugin, merged = resolve(name, options)
+    try:
+        return ca.nlpsol(f"mountopt_{plugin}", plugin, nlp, merged)
+    except RuntimeError as error:
+        raise InputError([f"solver.options: {plugin} refused them: {error}"]) from None
+
+
+_INFEASIBLE = ("infeasible", "restoration_failed")
+_EVALUATION_KEYS = (
+    "n_call_nlp_f",
+    "n_call_nlp_g",
+    "n_call_nlp_grad_f",
+    "n_call_nlp_jac_g",
+    "n_call_nlp_hess_l",
+)
+
+
+def _status(stats: dict) -> str:
+    text = str(stats.get("return_status", "")).lower()
+    unified = str(stats.get("unified_return_status", "")).upper()
+    if stats.get("success"):
+        return "optimal"
+    if any(word in text for word in _INFEASIBLE) or unified.endswith("INFEASIBLE"):
+        return "infeasible"
+    return "not_converged"
+
+
+def run(solver: ca.Function, name: str, x0: np.ndarray, bounds: dict[str, np.ndarray]) -> SolverRun:
+    start = time.perf_counter()
+    try:
+        result = solver(x0=x0, **bounds)
+    except RuntimeError as error:
+        return SolverRun(
+            "failed",
+            name,
+            "exception",
+            0,
+            time.perf_counter() - start,
+            None,
+            None,
+            message=str(error).strip().splitlines()[-1],
+        )
+    wall = time.perf_counter() - start
+    try:
+        stats = solver.stats()
+    except RuntimeError:  # seen with sqpmethod: a null return status
+        stats = {"return_status": "unknown (the solver returned no statistics)"}
+    evaluations = sum(int(stats.get(k, 0) or 0) for k in _EVALUATION_KEYS)
+    return SolverRun(
+        status=_status(stats),
+        solver=name,
+        return_status=str(stats.get("return_status") or stats.get("unified_return_status", "")),
+        iterations=int(stats.get("iter_count", 0) or 0),
+        wall_s=wall,
+        x=np.array(result["x"]).ravel(),
+        objective=float(result["f"]),
+        evaluations=evaluations,
+    )
+
+
+# --- crash isolation ----------------------------------------------------------------------
+
+
+class SolverCrash(Exception):
+    """The child process that ran a solver died; the parent is fine."""
+
+
+def _child(connection, function: Callable, args: tuple, stdout_to: int | None) -> None:
+    if stdout_to is not None:  # solver chatter must not reach a --json stdout
+        sys.stdout.flush()
+        os.dup2(stdout_to, 1)
+    try:
+        connection.send(("ok", function(*args)))
+    except BaseException as error:  # report every failure to the parent, then exit
+        connection.send(("error", error, traceback.format_exc()))
+    finally:
+        connection.close()
+
+
+def isolated(function: Callable, *args: Any, stdout_to: int | None = None) -> Any:
+    """Runs `function(*args)` in a forked child, so that a crashing plugin cannot take the
+    caller down. Exceptions from the child are re-raised; a dead child raises SolverCrash.
+    `stdout_to` is a file descriptor that takes the child's stdout (solvers print there)."""
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return function(*args)
+    context = multiprocessing.get_context("fork")
+    receiver, sender = context.Pipe(duplex=False)
+    child = context.Process(target=_child, args=(sender, function, args, stdout_to), daemon=True)
+    child.start()
+    sender.close()
+    try:
+        message = receiver.recv()
+    except EOFError:
+        message = None
+    child.join()
+    if message is None:
+        code = child.exitcode or 0
+        cause = f"signal {signal.Signals(-code).name}" if code < 0 else f"exit code {code}"
+        raise SolverCrash(f"the solver process died ({cause}) in pid {child.pid}")
+    if message[0] == "error":
+        raise message[1]
+    return message[1]

@@ -1,0 +1,159 @@
+"""`mountopt solve` through the real console script: outputs, round-trip and exit codes."""
+
+from __future__ import annotations
+
+import faulthandler
+import json
+import os
+import signal
+
+import pytest
+import yaml
+from conftest import OEM, run_cli
+
+from mountopt import solvers
+
+SOLUTION_KEYS = {
+    "status",
+    "solver",
+    "iterations",
+    "wall_s",
+    "objective",
+    "objectives",
+    "design",
+    "initial",
+    "optimal",
+    "max_violation",
+}
+
+
+@pytest.fixture(scope="module")
+def solved(tmp_path_factory):
+    out = tmp_path_factory.mktemp("oem")
+    result = run_cli("solve", OEM, "--out", out, "--json")
+    return result, out
+
+
+def test_solve_prints_one_json_document_and_writes_every_file(solved):
+    result, out = solved
+    assert result.returncode == 0, result.stderr
+    document = json.loads(result.stdout)
+    assert set(document) >= SOLUTION_KEYS
+    assert document["status"] == "optimal" and document["solver"] == "ipopt"
+    assert set(document["design"]) == {
+        f"mounts.{m}.{f}" for m in ("left", "right", "rear") for f in ("position", "stiffness")
+    }
+    assert all(len(v) == 3 for v in document["design"].values())
+    for mode in document["optimal"]["modes"]:
+        assert set(mode) == {"index", "frequency_hz", "body", "direction", "decoupling", "energy"}
+        assert 5 - 1e-6 <= mode["frequency_hz"] <= 15 + 1e-6
+    assert document["objectives"]["decoupling"] == pytest.approx(
+        6 - sum(m["decoupling"] for m in document["optimal"]["modes"])
+    )
+    for name in ("solution.json", "report.md", "decoupling.png", "optimized.yaml"):
+        assert (out / name).stat().st_size > 0
+    assert json.loads((out / "solution.json").read_text())["status"] == "optimal"
+    assert "Status: optimal" in (out / "report.md").read_text()
+
+
+def test_optimized_yaml_round_trips_through_modes(solved):
+    result, out = solved
+    document = json.loads(result.stdout)
+    text = (out / "optimized.yaml").read_text()
+    assert "# Written by `mountopt solve`" in text and "CORRECTED" in text  # comments kept
+    values = yaml.safe_load(text)
+    left = next(m for m in values["mounts"] if m["name"] == "left")
+    assert left["stiffness"] == pytest.approx(document["design"]["mounts.left.stiffness"])
+    modes = json.loads(run_cli("modes", out / "optimized.yaml", "--json").stdout)["modes"]
+    for tracked in document["optimal"]["modes"]:
+        mode = modes[tracked["index"] - 1]
+        assert mode["frequency_hz"] == pytest.approx(tracked["frequency_hz"], abs=1e-6)
+        assert mode["energy"] == pytest.approx(tracked["energy"], abs=1e-6)
+
+
+def test_sqpmethod_converges_and_says_so(tmp_path):
+    result = run_cli("solve", OEM, "--solver", "sqpmethod", "--out", tmp_path, "--json")
+    assert result.returncode == 0, result.stderr
+    document = json.loads(result.stdout)
+    assert document["status"] == "optimal" and document["solver"] == "sqpmethod"
+    assert document["objectives"]["decoupling"] == pytest.approx(0.99621, abs=1e-4)
+
+
+def test_an_impossible_band_exits_1_and_the_report_says_so(tmp_path):
+    problem = tmp_path / "narrow.yaml"
+    problem.write_text(
+        OEM.read_text().replace("frequency_band_hz: [5, 15]", "frequency_band_hz: [5, 6]")
+    )
+    result = run_cli("solve", problem, "--out", tmp_path / "out")
+    assert result.returncode == 1
+    assert "status: infeasible" in result.stdout and "not optimal" in result.stderr
+    assert "Status: infeasible" in (tmp_path / "out" / "report.md").read_text()
+    assert json.loads((tmp_path / "out" / "solution.json").read_text())["status"] == "infeasible"
+
+
+BAD_OPTIMIZATION = {
+    "unknown path": (
+        "path: mounts.left.position,",
+        "path: mounts.lft.position,",
+        "optimization.variables[0].path: no mount 'lft'",
+    ),
+    "unknown field": (
+        "path: mounts.left.position,",
+        "path: mounts.left.colour,",
+        "optimization.variables[0].path: unknown path 'mounts.left.colour'",
+    ),
+    "lower above upper": (
+        "lower: [28, 112, 109.2]",
+        "lower: [58, 112, 109.2]",
+        "optimization.variables[3]: lower [58.0, 112.0, 109.2] exceeds upper",
+    ),
+    "initial outside": (
+        "upper: [52, 208, 202.8]}",
+        "upper: [52, 208, 202.8], initial: [60, 160, 156]}",
+        "optimization.variables[3].initial: initial [60.0, 160.0, 156.0] lies outside the bounds",
+    ),
+    "nominal outside": (
+        "lower: [28, 112, 109.2]",
+        "lower: [41, 112, 109.2]",
+        "optimization.variables[3].initial: the nominal value",
+    ),
+    "unknown solver": (
+        "solver: {name: ipopt,",
+        "solver: {name: nlpql9000,",
+        "optimization.solver.name: unknown solver 'nlpql9000'",
+    ),
+    "wrong count": (
+        "upper: [1100.1, -140.2, 282.4]}",
+        "upper: [1100.1, -140.2]}",
+        "optimization.variables[0].upper: expected 3 numbers, got a list of 2",
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_OPTIMIZATION))
+def test_a_bad_optimization_block_exits_2_naming_the_field(tmp_path, name):
+    old, new, expected = BAD_OPTIMIZATION[name]
+    text = OEM.read_text()
+    assert old in text
+    problem = tmp_path / "bad.yaml"
+    problem.write_text(text.replace(old, new, 1))
+    result = run_cli("solve", problem, "--out", tmp_path / "out", "--json")
+    assert result.returncode == 2, result.stderr
+    assert expected in result.stderr and "Traceback" not in result.stderr
+    assert result.stdout == "" and not (tmp_path / "out").exists()
+
+
+def test_an_unknown_solver_flag_exits_2(tmp_path):
+    result = run_cli("solve", OEM, "--solver", "nlpql", "--out", tmp_path)
+    assert result.returncode == 2 and "unknown solver 'nlpql'" in result.stderr
+
+
+def _die() -> None:
+    faulthandler.disable()  # pytest's handler would print the child's stack
+    os.kill(os.getpid(), signal.SIGSEGV)
+
+
+def test_a_crashing_solver_process_is_reported_not_fatal():
+    with pytest.raises(solvers.SolverCrash, match="SIGSEGV"):
+        solvers.isolated(_die)
+    assert solvers.isolated(sum, [1, 2, 3]) == 6
