@@ -218,5 +218,52 @@ def solve(
         sys.exit(EXIT_NOT_OPTIMAL)
 
 
+@main.command()
+@problem_argument
+@click.option(
+    "--points",
+    type=click.IntRange(min=2),
+    default=9,
+    show_default=True,
+    help="Points on the front, its two ends included.",
+)
+@click.option("--solver", help="As for `solve` (default: the file's, usually ipopt).")
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    help="Folder for pareto.csv and pareto.png (default: results/<problem file stem>/).",
+)
+@json_option
+def pareto(problem: str, points: int, solver: str | None, out: str | None, as_json: bool) -> None:
+    """The trade-off between decoupling (F1) and the car body's response (F2).
+
+    Uses the epsilon-constraint method: minimize F1 with F2 bounded, for bounds evenly spaced
+    from the F2 of the best-decoupled design down to the least F2, each solve warm-started from
+    the one before. Needs `optimization.objective.body_response.excitation`. Every point is
+    verified by the numeric modal analysis; exit code 1 if any is not optimal.
+    """
+    loaded = _load(problem)
+    optimize.prepare(loaded, solver, bound_response=True)  # validates before any work
+    progress = _progress("front", enabled=not as_json)
+    stdout_to = os.open(os.devnull, os.O_WRONLY)
+    try:
+        front = solvers.isolated(
+            optimize.pareto_front, loaded, points, solver, progress, stdout_to=stdout_to
+        )
+    except solvers.SolverCrash as crash:
+        click.echo(f"error: the solver crashed: {crash}", err=True)
+        sys.exit(EXIT_NOT_OPTIMAL)
+    written = outputs.write_pareto(front, loaded, Path(out) if out else default_out(problem))
+    _emit(
+        report.pareto_document(front),
+        report.format_pareto(front) + "wrote " + ", ".join(map(str, written)) + "\n",
+        as_json,
+    )
+    failed = [k + 1 for k, p in enumerate(front.points) if p.status != "optimal"]
+    if failed:
+        click.echo(f"error: points {failed} are not optimal", err=True)
+        sys.exit(EXIT_NOT_OPTIMAL)
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

@@ -112,6 +112,7 @@ class Formulation:
     settings: Optimization
     response: ResponseTarget | None
     x: ca.SX
+    parameter: ca.SX  # epsilon of the Pareto front's F2 bound, or empty
     objective: ca.SX
     constraints: ca.SX
     terms: ca.Function  # x -> (F1, F2, E): E holds each slot's energy fraction
@@ -124,7 +125,10 @@ class Formulation:
     equality_count: int = field(default=0)
 
     def nlp(self) -> dict:
-        return {"x": self.x, "f": self.objective, "g": self.constraints}
+        problem = {"x": self.x, "f": self.objective, "g": self.constraints}
+        if self.parameter.numel():
+            problem["p"] = self.parameter
+        return problem
 
 
 def reference_omega2(settings: Optimization) -> float:
@@ -168,7 +172,10 @@ def formulate(
     scaling: Scaling,
     settings: Optimization,
     response: ResponseTarget | None = None,
+    bound_response: bool = False,
 ) -> Formulation:
+    """The NLP. With `bound_response`, a parameter `epsilon` bounds F2 / F2_0 from above
+    (the epsilon-constraint method of the Pareto front)."""
     n, m = system.size, len(tracking.directions)
     layout = Layout(space.size, m, n, response is not None)
     design = ca.SX.sym("x", space.size)
@@ -211,8 +218,11 @@ def formulate(
         objective += settings.response_weight * body_response / scaling.response
 
     equalities = ca.vertcat(*residuals, *normalizations, *response_residuals)
-    constraints = ca.vertcat(equalities, *separation)
+    epsilon = ca.SX.sym("epsilon") if bound_response and response is not None else ca.SX(0, 1)
+    upper_bounds = [body_response / scaling.response - epsilon] if epsilon.numel() else []
+    constraints = ca.vertcat(equalities, *separation, *upper_bounds)
     n_sep = len(separation)
+    n_upper = len(upper_bounds)
     min_sep = settings.min_separation_hz if settings.min_separation_hz is not None else -np.inf
     band = settings.frequency_band_hz or (0.0, np.inf)
     x = ca.vertcat(design, frequency, ca.vec(shapes), ca.vec(response_vars))
@@ -227,6 +237,7 @@ def formulate(
         settings=settings,
         response=response,
         x=x,
+        parameter=epsilon,
         objective=objective,
         constraints=constraints,
         terms=ca.Function(
@@ -234,10 +245,11 @@ def formulate(
         ),
         lbx=np.r_[np.zeros(space.size), np.full(m, band[0]), np.full(n_free, -np.inf)],
         ubx=np.r_[np.ones(space.size), np.full(m, band[1]), np.full(n_free, np.inf)],
-        lbg=np.r_[np.zeros(equalities.numel()), np.full(n_sep, min_sep)],
-        ubg=np.r_[np.zeros(equalities.numel()), np.full(n_sep, np.inf)],
+        lbg=np.r_[np.zeros(equalities.numel()), np.full(n_sep, min_sep), np.full(n_upper, -np.inf)],
+        ubg=np.r_[np.zeros(equalities.numel()), np.full(n_sep, np.inf), np.zeros(n_upper)],
         variable_names=names,
-        constraint_names=_constraint_names(system, tracking, response is not None),
+        constraint_names=_constraint_names(system, tracking, response is not None)
+        + ("body_response_bound",) * n_upper,
         equality_count=equalities.numel(),
     )
 

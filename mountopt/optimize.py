@@ -35,6 +35,7 @@ from .response import cg_displacement, harmonic_response, load_vector
 
 AGREEMENT_TOLERANCE = 1e-6  # NLP eigenpairs vs. the numeric analysis (Hz relative; rates)
 VIOLATION_TOLERANCE = 1e-6  # Hz for band and separation; fraction of range for design bounds
+UNBOUNDED = 1e6  # epsilon of an F2 / F2_0 bound that does not bind
 
 
 @dataclass(frozen=True)
@@ -185,10 +186,18 @@ def prepare(
     solver: str | None = None,
     mode_order: tuple[str, ...] | None = None,
     design: np.ndarray | None = None,
+    bound_response: bool = False,
 ) -> Prepared:
-    """Builds the system, design space, tracking at the start, scaling and the NLP."""
+    """Builds the system, design space, tracking at the start, scaling and the NLP.
+
+    `design` (normalized) sets the start whose frequency order the tracking takes.
+    `bound_response` makes the epsilon-constraint NLP of the Pareto front: minimize F1 with
+    F2 / F2_0 <= epsilon, a parameter.
+    """
     start = time.perf_counter()
     settings = _settings(problem, solver)
+    if bound_response:
+        settings = replace(settings, decoupling_weight=1.0, response_weight=0.0)
     solvers.resolve(settings.solver, settings.solver_options, where="optimization.solver.name")
     system = build_system(problem, settings.variant)
     space = design_space(settings.variables, system.parameters)
@@ -204,9 +213,17 @@ def prepare(
         problem.powertrain,
     )
     target = _response_target(problem, settings)
-    in_objective = target if settings.response_weight > 0 else None  # else no response variables
+    if bound_response and target is None:
+        raise InputError(
+            [
+                "optimization.objective.body_response.excitation: the Pareto front of F1 and F2 "
+                "needs an excitation for the body response"
+            ]
+        )
+    # No response variables unless F2 is in the objective or bounded.
+    in_nlp = target if settings.response_weight > 0 or bound_response else None
     scaling = make_scaling(system, space, tracked_initial, settings, target)
-    formulation = formulate(system, space, tracking, scaling, settings, in_objective)
+    formulation = formulate(system, space, tracking, scaling, settings, in_nlp, bound_response)
     initial, _, _ = assess(formulation, target, x_initial)
     return Prepared(
         problem, settings, system, space, formulation, target, initial, time.perf_counter() - start
@@ -219,13 +236,17 @@ def create_solver(prepared: Prepared) -> ca.Function:
     )
 
 
-def _bounds(formulation: Formulation) -> dict[str, np.ndarray]:
-    return {
+def _bounds(formulation: Formulation, parameter: float | None = None) -> dict[str, np.ndarray]:
+    bounds = {
         "lbx": formulation.lbx,
         "ubx": formulation.ubx,
         "lbg": formulation.lbg,
         "ubg": formulation.ubg,
     }
+    if formulation.parameter.numel():
+        # No bound on F2 by default; a finite stand-in for inf, which would make g infinite.
+        bounds["p"] = np.array([UNBOUNDED if parameter is None else parameter])
+    return bounds
 
 
 def _disagreements(
@@ -333,15 +354,22 @@ def _solution(
 
 
 def solve(
-    prepared: Prepared, design: np.ndarray | None = None, solver: ca.Function | None = None
+    prepared: Prepared,
+    design: np.ndarray | None = None,
+    solver: ca.Function | None = None,
+    x0: np.ndarray | None = None,
+    parameter: float | None = None,
 ) -> Solution:
-    """One solve from a normalized design (default: the initial one), verified."""
+    """One solve, verified. It starts from the NLP point `x0`, or else from the warm start of
+    a normalized design (default: the initial one). `parameter` is the Pareto front's epsilon."""
     start = time.perf_counter()
     solver = solver or create_solver(prepared)
     build_s = prepared.build_s + time.perf_counter() - start
-    x_design = prepared.space.normalized(prepared.space.initial) if design is None else design
-    x0 = warm_start(prepared.formulation, x_design)
-    run = solvers.run(solver, prepared.settings.solver, x0, _bounds(prepared.formulation))
+    if x0 is None:
+        x_design = prepared.space.normalized(prepared.space.initial) if design is None else design
+        x0 = warm_start(prepared.formulation, x_design)
+    bounds = _bounds(prepared.formulation, parameter)
+    run = solvers.run(solver, prepared.settings.solver, x0, bounds)
     return verify(prepared, run, build_s)
 
 
@@ -403,3 +431,44 @@ def failed_solution(problem: Problem, solver: str | None, message: str) -> Solut
         "failed", prepared.settings.solver, "crashed", 0, 0.0, None, None, message=message
     )
     return verify(prepared, run, prepared.build_s)
+
+
+@dataclass(frozen=True)
+class ParetoFront:
+    """F1-F2 trade-off points, from min F1 (no bound on F2) down to min F2."""
+
+    epsilons: tuple[float, ...]  # bounds on F2 / F2_0; inf for the first point
+    points: tuple[Solution, ...]
+    response_scale_mm: float  # F2_0
+
+
+def pareto_front(
+    problem: Problem,
+    points: int = 9,
+    solver: str | None = None,
+    progress: Callable[[Iterable], Iterable] | None = None,
+) -> ParetoFront:
+    """The epsilon-constraint method: min F1 s.t. F2 / F2_0 <= epsilon, for epsilon evenly
+    spaced between the F2 of the min-F1 design and the least F2, each solve warm-started from
+    the one before."""
+    front = prepare(problem, solver, bound_response=True)
+    nlp_solver = create_solver(front)
+    settings = _settings(problem, solver)
+    f2_problem = replace(
+        problem, optimization=replace(settings, decoupling_weight=0.0, response_weight=1.0)
+    )
+    minimum = solve(prepare(f2_problem, solver))
+    scale_mm = 1000 * front.formulation.scaling.response
+    first = solve(front, solver=nlp_solver)
+    if first.optimal.body_response_mm is None or minimum.optimal.body_response_mm is None:
+        raise InputError(["optimization.objective.body_response: no body response to bound"])
+    high = first.optimal.body_response_mm / scale_mm
+    low = minimum.optimal.body_response_mm / scale_mm
+    epsilons = [np.inf, *np.linspace(high, low, max(points - 1, 1) + 1)[1:]]
+    solutions, x = [first], first.x
+    for epsilon in (progress or (lambda items: items))(epsilons[1:]):
+        solution = solve(front, solver=nlp_solver, x0=x, parameter=float(epsilon))
+        if solution.status == "optimal":
+            x = solution.x
+        solutions.append(solution)
+    return ParetoFront(tuple(float(e) for e in epsilons), tuple(solutions), scale_mm)

@@ -64,3 +64,19 @@ def write_solution(solution: Solution, problem: Problem, out: Path) -> list[Path
             out / "optimized.yaml", write_design_values(source_text, solution.design, header)
         ),
     ]
+
+
+def write_pareto(front, problem: Problem, out: Path) -> list[Path]:
+    header, rows = report.pareto_rows(front)
+    excitation = problem.optimization.response_excitation if problem.optimization else None
+    return [
+        report.write_atomic(out / "pareto.csv", report.csv_text(header, rows)),
+        plots.pareto_chart(
+            f"{problem.name}\nvariant {front.points[0].variant}: F1-F2 front "
+            f"(epsilon-constraint), excitation '{excitation}'",
+            [p.optimal.decoupling for p in front.points],
+            [p.optimal.body_response_mm for p in front.points],
+            [p.status == "optimal" for p in front.points],
+            out / "pareto.png",
+        ),
+    ]

@@ -48,3 +48,30 @@ def decoupling_chart(
     )
     axes.grid(axis="y", alpha=0.3)
     return save(figure, path)
+
+
+def pareto_chart(
+    title: str, f1: list[float], f2_mm: list[float], optimal: list[bool], path: str | Path
+) -> Path:
+    """The F1-F2 trade-off: decoupling objective against body response."""
+    figure, axes = plt.subplots(figsize=(7, 4.5))
+    good = np.array(optimal, bool)
+    f1_values, f2_values = np.array(f1, float), 1000 * np.array(f2_mm, float)  # in µm
+    axes.plot(f1_values[good], f2_values[good], "o-", color="#1f4e79", label="verified optimal")
+    if (~good).any():
+        axes.plot(
+            f1_values[~good],
+            f2_values[~good],
+            "x",
+            color="#b22222",
+            markersize=9,
+            label="not optimal",
+        )
+    for k, (x, y) in enumerate(zip(f1_values, f2_values, strict=True)):
+        axes.annotate(str(k + 1), (x, y), textcoords="offset points", xytext=(5, 4), fontsize=7)
+    axes.set_xlabel("F1 = 6 - sum of decoupling rates (-)")
+    axes.set_ylabel("F2: body CG displacement amplitude (µm)")
+    axes.set_title(title, fontsize=10)
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8)
+    return save(figure, path)

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
 import tempfile
 from itertools import groupby
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from .modal import ModalResult
 from .model import System
@@ -411,3 +415,63 @@ def solution_markdown(solution, problem: Problem, excitation_note: str) -> str:
         ["variable", "initial", "optimum", "bounds"], design_rows(solution, problem)
     )
     return "\n".join(lines) + "\n"
+
+
+def csv_text(header: list[str], rows: list[list]) -> str:
+    """A CSV table; numbers are written with repr precision, so the file is exact."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def pareto_rows(front) -> tuple[list[str], list[list]]:
+    directions = [m.direction for m in front.points[0].optimal.modes]
+    header = ["point", "epsilon", "status", "F1", "F2_mm"]
+    header += [f"rate_{d}" for d in directions] + [f"f_{d}_hz" for d in directions]
+    rows = []
+    for k, (epsilon, point) in enumerate(zip(front.epsilons, front.points, strict=True)):
+        rows.append(
+            [
+                k + 1,
+                epsilon if np.isfinite(epsilon) else "inf",
+                point.status,
+                point.optimal.decoupling,
+                point.optimal.body_response_mm,
+            ]
+            + [m.decoupling for m in point.optimal.modes]
+            + [m.frequency_hz for m in point.optimal.modes]
+        )
+    return header, rows
+
+
+def pareto_document(front) -> dict:
+    header, rows = pareto_rows(front)
+    return {
+        "problem": front.points[0].problem,
+        "variant": front.points[0].variant,
+        "method": "epsilon-constraint: min F1 s.t. F2 / F2_0 <= epsilon",
+        "F2_0_mm": front.response_scale_mm,
+        "points": [
+            {**dict(zip(header, row, strict=True)), "design": point.design}
+            for row, point in zip(rows, front.points, strict=True)
+        ],
+    }
+
+
+def format_pareto(front) -> str:
+    _, rows = pareto_rows(front)
+    table = [
+        [str(r[0]), f"{r[1]:.4f}" if r[1] != "inf" else "inf", r[2], f"{r[3]:.6f}", f"{r[4]:.4g}"]
+        for r in rows
+    ]
+    lines = [
+        f"{front.points[0].problem}: F1-F2 front, variant {front.points[0].variant}",
+        "epsilon bounds F2 / F2_0; F2 is the body CG displacement amplitude in mm",
+        "",
+    ]
+    return (
+        "\n".join(lines + _text_table(["point", "epsilon", "status", "F1", "F2 (mm)"], table))
+        + "\n"
+    )

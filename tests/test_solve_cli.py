@@ -157,3 +157,24 @@ def test_a_crashing_solver_process_is_reported_not_fatal():
     with pytest.raises(solvers.SolverCrash, match="SIGSEGV"):
         solvers.isolated(_die)
     assert solvers.isolated(sum, [1, 2, 3]) == 6
+
+
+def test_pareto_writes_the_front(tmp_path):
+    result = run_cli("pareto", OEM, "--points", "4", "--out", tmp_path, "--json")
+    assert result.returncode == 0, result.stderr
+    document = json.loads(result.stdout)
+    assert [p["status"] for p in document["points"]] == ["optimal"] * 4
+    assert (tmp_path / "pareto.png").stat().st_size > 0
+    lines = (tmp_path / "pareto.csv").read_text().splitlines()
+    assert lines[0].startswith("point,epsilon,status,F1,F2_mm") and len(lines) == 5
+
+
+def test_pareto_without_an_excitation_is_bad_input(tmp_path):
+    problem = tmp_path / "quiet.yaml"
+    problem.write_text(
+        OEM.read_text().replace(
+            "body_response: {weight: 0.0, excitation: idle, body: body}", "body_response: {}"
+        )
+    )
+    result = run_cli("pareto", problem, "--out", tmp_path)
+    assert result.returncode == 2 and "needs an excitation" in result.stderr
