@@ -150,6 +150,17 @@ def _progress(label: str, enabled: bool):
     return wrap
 
 
+verbose_option = click.option(
+    "--verbose", is_flag=True, help="Show the solver's own output on stderr."
+)
+
+
+def _isolated(verbose: bool, function, *args):
+    """Runs a solver job in a child process; its stdout goes to stderr or nowhere."""
+    stdout_to = sys.stderr.fileno() if verbose else os.open(os.devnull, os.O_WRONLY)
+    return solvers.isolated(function, *args, stdout_to=stdout_to)
+
+
 def default_out(problem: str) -> Path:
     return Path("results") / Path(problem).stem
 
@@ -176,7 +187,7 @@ def default_out(problem: str) -> Path:
     help="Seeded random starts inside the bounds, besides the initial design.",
 )
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the random starts.")
-@click.option("--verbose", is_flag=True, help="Show the solver's own output on stderr.")
+@verbose_option
 @json_option
 def solve(
     problem: str,
@@ -198,11 +209,8 @@ def solve(
     loaded = _load(problem)
     prepared = optimize.prepare(loaded, solver)  # validates the block and the solver first
     progress = _progress("starts", enabled=not as_json)
-    stdout_to = sys.stderr.fileno() if verbose else os.open(os.devnull, os.O_WRONLY)
     try:
-        solution = solvers.isolated(
-            optimize.multi_start, loaded, starts, seed, solver, progress, stdout_to=stdout_to
-        )
+        solution = _isolated(verbose, optimize.multi_start, loaded, starts, seed, solver, progress)
     except solvers.SolverCrash as crash:
         solution = optimize.failed_solution(loaded, solver, f"{prepared.settings.solver}: {crash}")
     written = outputs.write_solution(solution, loaded, Path(out) if out else default_out(problem))
@@ -233,8 +241,11 @@ def solve(
     type=click.Path(file_okay=False),
     help="Folder for pareto.csv and pareto.png (default: results/<problem file stem>/).",
 )
+@verbose_option
 @json_option
-def pareto(problem: str, points: int, solver: str | None, out: str | None, as_json: bool) -> None:
+def pareto(
+    problem: str, points: int, solver: str | None, out: str | None, verbose: bool, as_json: bool
+) -> None:
     """The trade-off between decoupling (F1) and the car body's response (F2).
 
     Uses the epsilon-constraint method: minimize F1 with F2 bounded, for bounds evenly spaced
@@ -245,11 +256,8 @@ def pareto(problem: str, points: int, solver: str | None, out: str | None, as_js
     loaded = _load(problem)
     optimize.prepare(loaded, solver, bound_response=True)  # validates before any work
     progress = _progress("front", enabled=not as_json)
-    stdout_to = os.open(os.devnull, os.O_WRONLY)
     try:
-        front = solvers.isolated(
-            optimize.pareto_front, loaded, points, solver, progress, stdout_to=stdout_to
-        )
+        front = _isolated(verbose, optimize.pareto_front, loaded, points, solver, progress)
     except solvers.SolverCrash as crash:
         click.echo(f"error: the solver crashed: {crash}", err=True)
         sys.exit(EXIT_NOT_OPTIMAL)
