@@ -8,12 +8,14 @@ decoupling rate is its energy fraction in that DOF.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 from scipy.optimize import linear_sum_assignment
 
+from .instructions import batch_evaluate
 from .model import System
 
 ZERO_MODE_TOLERANCE = 1e-9  # of the largest eigenvalue: below it a mode counts as rigid
@@ -131,3 +133,91 @@ def unheld_directions(system: System, p: np.ndarray | None = None) -> list[str]:
     scale = max(float(np.abs(eigenvalues).max()), 1.0)
     null = vectors[:, eigenvalues < ZERO_MODE_TOLERANCE * scale]
     return [system.dof_labels[int(np.argmax(np.abs(v)))] for v in null.T]
+
+
+@dataclass(frozen=True)
+class BatchModes:
+    """Modal analyses of many designs at once: arrays with the design first."""
+
+    dof_labels: tuple[str, ...]
+    frequencies_hz: np.ndarray  # (N, n)
+    energy: np.ndarray  # (N, n, n): energy[s, k, j] = E[k, j] of design s
+
+
+def batch_matrices(system: System, parameters: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """M and K of N parameter vectors (rows) as (N, n, n) stacks: CasADi's own expression
+    graph of the system, evaluated once per instruction on arrays of length N.
+
+    Only the parameters that vary across the batch stay symbolic; CasADi folds the rest into
+    constants, which about halves the work for a typical design study.
+    """
+    varying = np.flatnonzero(np.any(parameters != parameters[:1], axis=0))
+    function = system.reduced(tuple(int(i) for i in varying), parameters[0])
+    mass, stiffness = batch_evaluate(function, parameters[:, varying])
+    return mass, stiffness
+
+
+def _standard_form(mass: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """L^-1 K L^-T and L^-T with M = L L'; one factorization when M is the same for all."""
+    if np.all(mass == mass[:1]):
+        inverse = np.linalg.inv(np.linalg.cholesky(mass[0]))
+        return inverse @ stiffness @ inverse.T, np.broadcast_to(inverse.T, mass.shape)
+    inverse = np.linalg.inv(np.linalg.cholesky(mass))
+    return inverse @ stiffness @ inverse.transpose(0, 2, 1), inverse.transpose(0, 2, 1)
+
+
+def _batch_chunk(mass: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    standard, back = _standard_form(mass, stiffness)
+    eigenvalues, vectors = np.linalg.eigh(standard)
+    shapes = back @ vectors  # mass-normalized
+    energy = shapes * (mass @ shapes)  # columns sum to phi' M phi = 1
+    return np.sqrt(np.clip(eigenvalues, 0.0, None)) / (2 * np.pi), energy
+
+
+def batch_analysis(system: System, parameters: np.ndarray, threads: int = 2) -> BatchModes:
+    """Modal analyses of N parameter vectors with stacked `numpy.linalg.eigh`.
+
+    `K phi = w^2 M phi` becomes the standard `(L^-1 K L^-T) y = w^2 y` with `M = L L'`. Numpy
+    releases the GIL in its linear algebra, so chunks run on `threads` threads.
+    """
+    mass, stiffness = batch_matrices(system, np.atleast_2d(parameters))
+    chunks = max(1, min(threads, len(mass) // 1000))
+    if chunks == 1:
+        frequencies, energy = _batch_chunk(mass, stiffness)
+    else:
+        pieces = zip(np.array_split(mass, chunks), np.array_split(stiffness, chunks), strict=True)
+        with ThreadPoolExecutor(chunks) as pool:
+            results = list(pool.map(lambda pair: _batch_chunk(*pair), pieces))
+        frequencies = np.concatenate([r[0] for r in results])
+        energy = np.concatenate([r[1] for r in results])
+    return BatchModes(system.dof_labels, frequencies, energy)
+
+
+def batch_body_modes(
+    batch: BatchModes, body: str
+) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """Per design, the frequency and decoupling rate of `body`'s mode in each direction.
+
+    The same rule as `body_modes`, vectorized: the modes with most energy in the body, each
+    taking its dominant direction; where two would share one, the assignment is solved.
+    Returns the directions and two (N, k) arrays.
+    """
+    rows = [k for k, label in enumerate(batch.dof_labels) if label.split(".")[0] == body]
+    directions = tuple(batch.dof_labels[k].split(".")[1] for k in rows)
+    energy = batch.energy[:, rows, :]  # (N, k, n)
+    count, size = energy.shape[0], len(rows)
+    candidates = np.sort(np.argsort(-energy.sum(axis=1), axis=1, kind="stable")[:, :size], axis=1)
+    chosen = np.take_along_axis(energy, candidates[:, None, :], axis=2)  # (N, k dirs, k modes)
+    direction_of = np.argmax(chosen, axis=1)  # (N, k modes)
+    clash = np.array([len(set(d)) < size for d in direction_of])
+    for s in np.flatnonzero(clash):
+        assigned_rows, assigned_cols = linear_sum_assignment(chosen[s], maximize=True)
+        direction_of[s, assigned_cols] = assigned_rows
+    frequencies = np.empty((count, size))
+    decoupling = np.empty((count, size))
+    design = np.arange(count)[:, None]
+    mode_frequency = np.take_along_axis(batch.frequencies_hz, candidates, axis=1)
+    mode_energy = chosen[design, direction_of, np.arange(size)[None, :]]
+    frequencies[design, direction_of] = mode_frequency
+    decoupling[design, direction_of] = mode_energy
+    return directions, frequencies, decoupling

@@ -18,7 +18,7 @@ damping matrix, the same sum weighted by each element's loss factor: the complex
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import casadi as ca
@@ -179,6 +179,20 @@ class System:
     dofs: tuple[tuple[str, str], ...]
     parameters: ParameterVector
     function: ca.Function
+    _reduced: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def reduced(self, varying: tuple[int, ...], values: np.ndarray) -> ca.Function:
+        """M and K as a function of the `varying` parameters alone, the others fixed at
+        `values`: CasADi folds the fixed ones into constants. Cached."""
+        key = (varying, np.asarray(values, float).tobytes())
+        if key not in self._reduced:
+            symbols = ca.SX.sym("q", len(varying))
+            full = ca.SX(ca.DM(np.asarray(values, float)))
+            for k, index in enumerate(varying):
+                full[index] = symbols[k]
+            mass, stiffness, _ = self.function(full)
+            self._reduced[key] = ca.Function("reduced_mk", [symbols], [mass, stiffness])
+        return self._reduced[key]
 
     @property
     def dof_labels(self) -> tuple[str, ...]:
