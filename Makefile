@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install solve test lint clean
+.PHONY: install solve test lint export bench clean
 
 install: $(STAMP)
 
@@ -19,6 +19,12 @@ solve: install
 
 test: install
 	$(BIN)/python -m pytest -q
+
+export: install
+	$(BIN)/mountopt export problems/oem.yaml --format all
+
+bench: install
+	$(BIN)/python benchmarks/bench.py
 
 lint: install
 	$(BIN)/ruff check mountopt tests

@@ -273,5 +273,43 @@ def pareto(
         sys.exit(EXIT_NOT_OPTIMAL)
 
 
+EXPORT_FORMATS = ("nl", "casadi", "c")
+
+
+@main.command(name="export")
+@problem_argument
+@click.option(
+    "--format",
+    "formats",
+    type=click.Choice([*EXPORT_FORMATS, "all"]),
+    multiple=True,
+    default=("all",),
+    show_default=True,
+    help="nl: AMPL .nl (with .col/.row names) for KNITRO, CONOPT, SCIP, ...; casadi: "
+    "Function.save files; c: C source and headers from CasADi's code generator. Repeatable.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    help="Folder for the files (default: results/<problem file stem>/export/).",
+)
+@json_option
+def export_nlp(problem: str, formats: tuple[str, ...], out: str | None, as_json: bool) -> None:
+    """Write the decoupling NLP for other solvers, exactly as `mountopt solve` solves it.
+
+    The same variables, bounds, constraints, objective and initial point, in AMPL .nl,
+    CasADi's own format or C code. Files are named after the problem file's stem (oem.nl,
+    oem.col, oem.row, ...), with a JSON sidecar that maps the variables back to design paths.
+    """
+    from . import export  # Pyomo loads only when exporting
+
+    loaded = _load(problem)
+    chosen = EXPORT_FORMATS if "all" in formats else tuple(dict.fromkeys(formats))
+    folder = Path(out) if out else default_out(problem) / "export"
+    written = export.export_problem(loaded, chosen, folder, Path(problem).stem)
+    document = {"problem": loaded.name, "formats": list(chosen), "files": list(map(str, written))}
+    _emit(document, "wrote " + ", ".join(map(str, written)) + "\n", as_json)
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
