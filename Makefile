@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install solve test lint export bench clean
+.PHONY: install solve test lint export bench reproduce clean
 
 install: $(STAMP)
 
@@ -19,6 +19,21 @@ solve: install
 
 test: install
 	$(BIN)/python -m pytest -q
+
+# Every table and figure of the paper's studies, and the optimization, into results/oem/.
+OEM := problems/oem.yaml
+OUT := results/oem
+reproduce: install
+	for variant in 6dof 9dof 12dof; do \
+	  $(BIN)/mountopt modes $(OEM) --variant $$variant --out $(OUT) > /dev/null; done
+	$(BIN)/mountopt compare $(OEM) --out $(OUT)
+	$(BIN)/mountopt sweep $(OEM) --out $(OUT)
+	$(BIN)/mountopt sensitivity $(OEM) --method local --positions --out $(OUT)
+	$(BIN)/mountopt sensitivity $(OEM) --method sobol --samples 1024 --out $(OUT)
+	$(BIN)/mountopt frf $(OEM) --excitation idle --variants 6dof,12dof --loss-factor 0.1 --out $(OUT)
+	$(BIN)/mountopt solve $(OEM) --out $(OUT)
+	$(BIN)/mountopt solve $(OEM) --solver sqpmethod --out $(OUT)/sqpmethod
+	$(BIN)/mountopt pareto $(OEM) --out $(OUT)
 
 export: install
 	$(BIN)/mountopt export problems/oem.yaml --format all

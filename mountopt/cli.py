@@ -20,6 +20,9 @@ from .model import System, build_system
 from .problem import Problem
 from .schema import load_problem
 from .studies import compare_variants
+from .studies import frf as frf_study
+from .studies import sensitivity as sensitivity_study
+from .studies import sweep as sweep_study
 
 EXIT_NOT_OPTIMAL = 1
 EXIT_INPUT_ERROR = 2
@@ -82,8 +85,13 @@ def main() -> None:
 @main.command()
 @problem_argument
 @click.option("--variant", help="The variant to analyse (default: the first in the file).")
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    help="Also write modes_<variant>.csv and modes_<variant>.json to this folder.",
+)
 @json_option
-def modes(problem: str, variant: str | None, as_json: bool) -> None:
+def modes(problem: str, variant: str | None, out: str | None, as_json: bool) -> None:
     """Natural frequencies, mode shapes and decoupling rates of one variant.
 
     Lists every mode in frequency order with its dominant DOF, its decoupling rate (the
@@ -93,13 +101,25 @@ def modes(problem: str, variant: str | None, as_json: bool) -> None:
     system = build_system(_load(problem), variant)
     _warn(_system_warnings(system))
     result = analyse(system)
-    _emit(report.modes_document(system, result), report.format_modes(system, result), as_json)
+    document, text = report.modes_document(system, result), report.format_modes(system, result)
+    if out:
+        text += _wrote(outputs.write_modes(document, Path(out)))
+    _emit(document, text, as_json)
+
+
+def out_option(files: str):
+    return click.option(
+        "--out",
+        type=click.Path(file_okay=False),
+        help=f"Folder for {files} (default: results/<problem file stem>/).",
+    )
 
 
 @main.command()
 @problem_argument
+@out_option("compare.md, compare.csv and mode_shapes.png (the energy per mode, like Fig. 3)")
 @json_option
-def compare(problem: str, as_json: bool) -> None:
+def compare(problem: str, out: str | None, as_json: bool) -> None:
     """The powertrain modes of every variant side by side, with the reference values.
 
     For each variant: the frequency and decoupling rate of the powertrain's mode in each
@@ -109,9 +129,10 @@ def compare(problem: str, as_json: bool) -> None:
     loaded = _load(problem)
     _warn([w for v in loaded.variants for w in _system_warnings(build_system(loaded, v))])
     comparisons = compare_variants(loaded)
+    written = outputs.write_compare(loaded, comparisons, _out(out, problem))
     _emit(
         report.comparison_document(loaded, comparisons),
-        report.format_comparison(loaded, comparisons),
+        report.format_comparison(loaded, comparisons) + _wrote(written),
         as_json,
     )
 
@@ -271,6 +292,204 @@ def pareto(
     if failed:
         click.echo(f"error: points {failed} are not optimal", err=True)
         sys.exit(EXIT_NOT_OPTIMAL)
+
+
+def _out(out: str | None, problem: str) -> Path:
+    return Path(out) if out else default_out(problem)
+
+
+def _wrote(paths: list[Path]) -> str:
+    return "\nwrote " + ", ".join(map(str, paths)) + "\n"
+
+
+def _names(value: str | None) -> list[str] | None:
+    return None if value is None else [v.strip() for v in value.split(",") if v.strip()]
+
+
+def _numbers(option: str, value: str) -> list[float]:
+    try:
+        return [float(v) for v in value.split(",") if v.strip()]
+    except ValueError:
+        raise InputError(
+            [f"{option}: expected numbers separated by commas, got {value!r}"]
+        ) from None
+
+
+variant_option = click.option(
+    "--variant", help="The variant to study (default: the first in the file)."
+)
+
+
+@main.command()
+@problem_argument
+@variant_option
+@click.option(
+    "--factors",
+    default="0.1,0.5,1,2,5,10",
+    show_default=True,
+    help="Factors that scale one stiffness component at a time.",
+)
+@click.option(
+    "--mounts",
+    help="Mounts to scale, by name, comma-separated (default: every mount on the powertrain).",
+)
+@click.option(
+    "--directions",
+    default="u,v,w",
+    show_default=True,
+    help="Stiffness components to scale (the mounts' local axes).",
+)
+@out_option("sweep.csv and one figure per direction, sweep_<direction>.png (like Figs. 4-6)")
+@json_option
+def sweep(
+    problem: str,
+    variant: str | None,
+    factors: str,
+    mounts: str | None,
+    directions: str,
+    out: str | None,
+    as_json: bool,
+) -> None:
+    """Natural frequencies as one mount stiffness component is scaled (Figs. 4-6).
+
+    Each chosen stiffness component is scaled by each factor in turn, the others nominal. The
+    powertrain's modes are followed by MAC against the nominal mode shapes, not by sort
+    order, and each frequency is shown divided by its nominal value.
+    """
+    loaded = _load(problem)
+    result = sweep_study.stiffness_sweep(
+        loaded,
+        variant,
+        _numbers("--factors", factors),
+        _names(mounts),
+        _names(directions),
+        _progress("sweep", enabled=not as_json),
+    )
+    written = outputs.write_sweep(result, _out(out, problem))
+    _emit(report.sweep_document(result), report.format_sweep(result) + _wrote(written), as_json)
+
+
+@main.command()
+@problem_argument
+@variant_option
+@click.option(
+    "--method",
+    type=click.Choice(["local", "sobol"]),
+    default="local",
+    show_default=True,
+    help="local: exact derivatives at the nominal design; sobol: "
+    "global Sobol indices over the design variables' bounds (SALib).",
+)
+@click.option(
+    "--samples",
+    type=int,
+    default=1024,
+    show_default=True,
+    help="sobol: the base sample count N, a power of 2 (N (D + 2) model runs).",
+)
+@click.option("--seed", type=int, default=0, show_default=True, help="sobol: the sampling seed.")
+@click.option(
+    "--positions",
+    is_flag=True,
+    help="local: also the derivatives by the mount positions (Hz per mm).",
+)
+@out_option("sensitivity_<method>.csv and its Pareto charts (like Fig. 7)")
+@json_option
+def sensitivity(
+    problem: str,
+    variant: str | None,
+    method: str,
+    samples: int,
+    seed: int,
+    positions: bool,
+    out: str | None,
+    as_json: bool,
+) -> None:
+    """How the powertrain modes' frequencies and decoupling rates depend on the mounts (Fig. 7).
+
+    local: exact derivatives of every mode's frequency and rate by every stiffness component
+    of the powertrain's mounts (CasADi's dK/dk and the analytic eigen-derivatives), shown as
+    elasticities (k/f) df/dk. sobol: first-order and total Sobol indices over the bounds of
+    the file's design variables (or +-30 % of each mount stiffness without them).
+    """
+    loaded = _load(problem)
+    folder = _out(out, problem)
+    if method == "local":
+        result = sensitivity_study.local_sensitivity(loaded, variant, positions)
+        written = outputs.write_local_sensitivity(result, folder)
+        document, text = (
+            report.local_sensitivity_document(result),
+            report.format_local_sensitivity(result),
+        )
+    else:
+        result = sensitivity_study.sobol_sensitivity(
+            loaded, variant, samples, seed, progress=_progress("sobol", enabled=not as_json)
+        )
+        written = outputs.write_sobol(result, folder)
+        document, text = report.sobol_document(result), report.format_sobol(result)
+    _emit(document, text + _wrote(written), as_json)
+
+
+@main.command()
+@problem_argument
+@click.option(
+    "--excitation",
+    required=True,
+    help="The excitation to apply, by name (the file's `excitations`).",
+)
+@click.option("--variants", help="Variants to compare, comma-separated (default: all).")
+@click.option(
+    "--range",
+    "frequency_range",
+    default="1:50",
+    show_default=True,
+    help="Frequency range LOW:HIGH in Hz.",
+)
+@click.option(
+    "--points",
+    type=int,
+    default=491,
+    show_default=True,
+    help="Frequencies, evenly spaced over the range.",
+)
+@click.option(
+    "--loss-factor",
+    type=float,
+    help="Assume this loss factor for every element "
+    "that has none (the oem data give none, so its response is undamped).",
+)
+@out_option("frf.csv, frf_<body>.png and frf_forces.png (like Fig. 8)")
+@json_option
+def frf(
+    problem: str,
+    excitation: str,
+    variants: str | None,
+    frequency_range: str,
+    points: int,
+    loss_factor: float | None,
+    out: str | None,
+    as_json: bool,
+) -> None:
+    """Frequency response of every body's CG, and the force through each element (Fig. 8).
+
+    Solves (K + i D - w^2 M) q = f at each frequency, with D the structural damping of the
+    loss factors, for each variant: the CG displacement in all six directions (mm, mrad) and
+    the amplitude of the force each element passes on to its second body.
+    """
+    loaded = _load(problem)
+    study = frf_study.frequency_response(
+        loaded,
+        excitation,
+        _names(variants),
+        frf_study.parse_range(frequency_range),
+        points,
+        loss_factor,
+        _progress("frf", enabled=not as_json),
+    )
+    if loss_factor is None and study.damping.startswith("undamped"):
+        click.echo(f"warning: {study.damping}", err=True)
+    written = outputs.write_frf(study, loaded, _out(out, problem))
+    _emit(report.frf_document(study), report.format_frf(study) + _wrote(written), as_json)
 
 
 EXPORT_FORMATS = ("nl", "casadi", "c")

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from scipy.optimize import linear_sum_assignment
 
 from .instructions import batch_evaluate
 from .model import System
@@ -97,6 +96,21 @@ class TrackedMode:
     decoupling: float  # energy fraction in this body's `direction` DOF, over all free DOFs
 
 
+def assign_directions(chosen: np.ndarray) -> np.ndarray:
+    """The direction (row) of each candidate mode (column) of a square block of energy
+    fractions: its dominant one, or where two would share one, the assignment that maximizes
+    the summed fractions (which equals the dominant ones whenever those are distinct)."""
+    direction_of = np.argmax(chosen, axis=0)
+    if len(set(direction_of.tolist())) == len(direction_of):
+        return direction_of
+    # Imported only here: scipy.optimize takes about 0.2 s to import, on every CLI start-up.
+    from scipy.optimize import linear_sum_assignment
+
+    assigned_rows, assigned_cols = linear_sum_assignment(chosen, maximize=True)
+    direction_of[assigned_cols] = assigned_rows
+    return direction_of
+
+
 def body_modes(result: ModalResult, body: str) -> list[TrackedMode]:
     """The modes that carry most of `body`'s energy, one per free direction of the body.
 
@@ -109,11 +123,9 @@ def body_modes(result: ModalResult, body: str) -> list[TrackedMode]:
         return []
     body_energy = result.energy[rows].sum(axis=0)
     candidates = np.sort(np.argsort(-body_energy, kind="stable")[: len(rows)])
-    assigned_rows, assigned_cols = linear_sum_assignment(
-        result.energy[np.ix_(rows, candidates)], maximize=True
-    )
+    direction_of = assign_directions(result.energy[np.ix_(rows, candidates)])
     tracked = []
-    for r, c in zip(assigned_rows, assigned_cols, strict=True):
+    for r, c in enumerate(np.argsort(direction_of)):
         j = int(candidates[c])
         tracked.append(
             TrackedMode(
@@ -124,6 +136,12 @@ def body_modes(result: ModalResult, body: str) -> list[TrackedMode]:
             )
         )
     return tracked
+
+
+def mac(mass: np.ndarray, shape: np.ndarray, shapes: np.ndarray) -> np.ndarray:
+    """Mass-weighted modal assurance criterion of one shape against the columns of others."""
+    cross = shape @ mass @ shapes
+    return cross**2 / ((shape @ mass @ shape) * np.einsum("ij,ik,kj->j", shapes, mass, shapes))
 
 
 def unheld_directions(system: System, p: np.ndarray | None = None) -> list[str]:
@@ -211,8 +229,7 @@ def batch_body_modes(
     direction_of = np.argmax(chosen, axis=1)  # (N, k modes)
     clash = np.array([len(set(d)) < size for d in direction_of])
     for s in np.flatnonzero(clash):
-        assigned_rows, assigned_cols = linear_sum_assignment(chosen[s], maximize=True)
-        direction_of[s, assigned_cols] = assigned_rows
+        direction_of[s] = assign_directions(chosen[s])
     frequencies = np.empty((count, size))
     decoupling = np.empty((count, size))
     design = np.arange(count)[:, None]

@@ -54,6 +54,16 @@ class ParameterVector:
         return len(self.names)
 
 
+ROUNDING_NOISE = 1e-12  # a direction cosine below this is rounding noise, cos(90 deg) = 6e-17
+
+
+def _cosine(value: float) -> float:
+    """A direction cosine, with rounding noise made an exact 0. Axis-aligned mounts then give
+    CasADi exact zeros to fold, which makes K's expressions, and the NLP built on them, about a
+    third smaller (solver set-up and solve time alike)."""
+    return 0.0 if abs(value) < ROUNDING_NOISE else value
+
+
 def _named_values(problem: Problem) -> list[tuple[str, float]]:
     values: list[tuple[str, float]] = []
     for body in problem.bodies:
@@ -70,7 +80,7 @@ def _named_values(problem: Problem) -> list[tuple[str, float]]:
             (f"{prefix}.stiffness.{a}", k) for a, k in zip(LOCAL_AXES, mount.stiffness, strict=True)
         ]
         values += [
-            (f"{prefix}.rotation.{local}.{axis}", mount.rotation[i][j])
+            (f"{prefix}.rotation.{local}.{axis}", _cosine(mount.rotation[i][j]))
             for i, local in enumerate(LOCAL_AXES)
             for j, axis in enumerate(AXES)
         ]
@@ -122,7 +132,7 @@ def assemble_full(problem: Problem, parameters: ParameterVector, p) -> tuple[ca.
     """M, K, D over all six coordinates of every body, in the order of `problem.bodies`."""
     lookup = _Lookup(parameters, p)
     size = 6 * len(problem.bodies)
-    column = {body.name: 6 * i for i, body in enumerate(problem.bodies)}
+    column = _columns(problem)
     mass = ca.SX.zeros(size, size)
     for body in problem.bodies:
         prefix = f"bodies.{body.name}"
@@ -133,16 +143,21 @@ def assemble_full(problem: Problem, parameters: ParameterVector, p) -> tuple[ca.
     stiffness = ca.SX.zeros(size, size)
     damping = ca.SX.zeros(size, size)
     for mount in problem.mounts:
-        element = element_stiffness(problem, lookup, mount.name, column, size)
+        deflection, global_stiffness = element_parts(problem, lookup, mount.name, column, size)
+        element = deflection.T @ global_stiffness @ deflection
         stiffness += element
         damping += lookup[f"mounts.{mount.name}.loss_factor"] * element
     return mass, stiffness, damping
 
 
-def element_stiffness(
+def _columns(problem: Problem) -> dict[str, int]:
+    return {body.name: 6 * i for i, body in enumerate(problem.bodies)}
+
+
+def element_parts(
     problem: Problem, lookup: _Lookup, name: str, column: dict[str, int], size: int
-) -> ca.SX:
-    """A' T' diag(k) T A of one element, over all body coordinates."""
+) -> tuple[ca.SX, ca.SX]:
+    """A (deflection from all body coordinates) and T' diag(k) T (vehicle axes) of one element."""
     prefix = f"mounts.{name}"
     mount = problem.mount(name)
     position = ca.vertcat(*lookup.vector(f"{prefix}.position", AXES))
@@ -157,8 +172,7 @@ def element_stiffness(
         cg = ca.vertcat(*lookup.vector(f"bodies.{body}.cg", AXES))
         start = column[body]
         deflection[:, start : start + 6] = sign * point_map(position - cg)
-    global_stiffness = rotation.T @ local_stiffness @ rotation
-    return deflection.T @ global_stiffness @ deflection
+    return deflection, rotation.T @ local_stiffness @ rotation
 
 
 @dataclass(frozen=True)
@@ -214,12 +228,53 @@ class System:
     def dof_index(self, body: str, direction: str) -> int:
         return self.dofs.index((body, direction))
 
+    @property
+    def free_indices(self) -> list[int]:
+        """Positions of the free DOFs among all six coordinates of every body."""
+        order = _columns(self.problem)
+        return [order[body] + DIRECTIONS.index(direction) for body, direction in self.dofs]
+
+    @cached_property
+    def stiffness_jacobian(self) -> ca.Function:
+        """p -> dK/dp, the exact (CasADi) derivative of vec(K) by every parameter (n^2 x P)."""
+        p = ca.SX.sym("p", len(self.parameters))
+        stiffness = self.function(p)[1]
+        return ca.Function("dK_dp", [p], [ca.jacobian(ca.vec(stiffness), p)])
+
+    def stiffness_derivatives(self, indices: list[int], p: np.ndarray | None = None) -> np.ndarray:
+        """dK/dp_i for the chosen parameters, as a (len(indices), n, n) stack."""
+        values = self.parameters.nominal if p is None else p
+        jacobian = np.array(self.stiffness_jacobian(values).full())[:, indices]
+        return jacobian.T.reshape(len(indices), self.size, self.size).transpose(0, 2, 1)
+
+    @cached_property
+    def element_function(self) -> ca.Function:
+        """p -> (A_i, K_i) per element: its deflection from the free DOFs (3 x n) and its
+        stiffness in vehicle axes (3 x 3); the force it carries is `K_i (1 + i eta_i) A_i q`."""
+        p = ca.SX.sym("p", len(self.parameters))
+        lookup = _Lookup(self.parameters, p)
+        size = 6 * len(self.problem.bodies)
+        outputs = []
+        for mount in self.problem.mounts:
+            deflection, stiffness = element_parts(
+                self.problem, lookup, mount.name, _columns(self.problem), size
+            )
+            outputs += [deflection[:, self.free_indices], stiffness]
+        return ca.Function("elements", [p], outputs)
+
+    def elements(self, p: np.ndarray | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+        evaluated = self.element_function(self.parameters.nominal if p is None else p)
+        return [
+            (np.array(evaluated[2 * i]), np.array(evaluated[2 * i + 1]))
+            for i in range(len(self.problem.mounts))
+        ]
+
 
 def build_system(problem: Problem, variant: str | Variant | None = None) -> System:
     chosen = variant if isinstance(variant, Variant) else problem.variant(variant)
     parameters = problem_parameters(problem)
     dofs = chosen.free_dofs(problem.body_names)
-    order = {body.name: 6 * i for i, body in enumerate(problem.bodies)}
+    order = _columns(problem)
     free = [order[body] + DIRECTIONS.index(direction) for body, direction in dofs]
     p = ca.SX.sym("p", len(parameters))
     mass, stiffness, damping = assemble_full(problem, parameters, p)

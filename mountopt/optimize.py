@@ -28,7 +28,7 @@ from .formulation import (
     unpack,
     warm_start,
 )
-from .modal import ModalResult, analyse, body_modes
+from .modal import ModalResult, analyse, body_modes, mac
 from .model import System, build_system
 from .problem import Optimization, Problem
 from .response import cg_displacement, harmonic_response, load_vector
@@ -173,12 +173,6 @@ def assess(
         violation=_violation(formulation.settings, tracking, frequencies),
     )
     return report, result, indices
-
-
-def mac(mass: np.ndarray, shape: np.ndarray, shapes: np.ndarray) -> np.ndarray:
-    """Mass-weighted modal assurance criterion of one shape against columns of others."""
-    cross = shape @ mass @ shapes
-    return cross**2 / ((shape @ mass @ shape) * np.einsum("ij,ik,kj->j", shapes, mass, shapes))
 
 
 def prepare(

@@ -4,10 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from . import plots, report
 from .optimize import Solution
-from .problem import Problem
+from .problem import DIRECTIONS, Problem
 from .schema import write_design_values
+from .studies.compare import VariantModes, compare_mode_shapes
+from .studies.frf import FrfStudy, frf_rows
+from .studies.sensitivity import LocalSensitivity, SobolResult, local_rows, sobol_rows
+from .studies.sweep import SweepResult, sweep_rows
 
 
 def excitation_note(problem: Problem) -> str:
@@ -80,3 +86,154 @@ def write_pareto(front, problem: Problem, out: Path) -> list[Path]:
             out / "pareto.png",
         ),
     ]
+
+
+# --- the studies ----------------------------------------------------------------------------
+
+
+def write_modes(document: dict, out: Path) -> list[Path]:
+    labels = list(document["modes"][0]["energy"]) if document["modes"] else []
+    header = ["index", "frequency_hz", "body", "direction", "decoupling", *labels]
+    rows = [
+        [
+            m["index"],
+            m["frequency_hz"],
+            m["body"],
+            m["direction"],
+            m["decoupling"],
+            *m["energy"].values(),
+        ]
+        for m in document["modes"]
+    ]
+    stem = f"modes_{document['variant']}"
+    return [
+        report.write_atomic(out / f"{stem}.csv", report.csv_text(header, rows)),
+        report.write_atomic(out / f"{stem}.json", report.to_json(document)),
+    ]
+
+
+def _short(name: str) -> str:
+    """mounts.left.stiffness.u -> left k_u; mounts.left.position.x -> left x."""
+    _, mount, field, component = name.split(".")
+    return f"{mount} k_{component}" if field == "stiffness" else f"{mount} {component}"
+
+
+def write_sweep(result: SweepResult, out: Path) -> list[Path]:
+    header, rows = sweep_rows(result)
+    written = [report.write_atomic(out / "sweep.csv", report.csv_text(header, rows))]
+    for component in dict.fromkeys(case.component for case in result.cases):
+        panels = {
+            f"{case.mount} mount, k_{component} scaled": result.normalized(case)
+            for case in result.cases
+            if case.component == component
+        }
+        written.append(
+            plots.sweep_chart(
+                f"{result.problem}, variant {result.variant}: natural frequencies as the "
+                f"{component}-stiffness of one mount is scaled",
+                result.factors,
+                panels,
+                result.directions,
+                out / f"sweep_{component}.png",
+            )
+        )
+    return written
+
+
+def write_local_sensitivity(result: LocalSensitivity, out: Path) -> list[Path]:
+    header, rows = local_rows(result)
+    stiffness = result.is_stiffness()
+    names = tuple(_short(n) for n, s in zip(result.parameters, stiffness, strict=True) if s)
+    written = [report.write_atomic(out / "sensitivity_local.csv", report.csv_text(header, rows))]
+    for kind, elasticity in (
+        ("frequency", result.frequency_elasticity),
+        ("decoupling", result.decoupling_elasticity),
+    ):
+        responses = {
+            f"{kind} of mode {d}": elasticity[a, stiffness] for a, d in enumerate(result.directions)
+        }
+        written.append(
+            plots.sensitivity_chart(
+                f"{result.problem}, variant {result.variant}: local {kind} elasticities "
+                f"(k / y) dy / dk at the nominal design",
+                responses,
+                names,
+                "elasticity (-)",
+                out / f"sensitivity_local_{kind}.png",
+            )
+        )
+    return written
+
+
+def write_sobol(result: SobolResult, out: Path) -> list[Path]:
+    header, rows = sobol_rows(result)
+    names = tuple(_short(n) for n in result.variables)
+    written = [report.write_atomic(out / "sensitivity_sobol.csv", report.csv_text(header, rows))]
+    for kind in ("frequency", "decoupling"):
+        responses = {f"{kind} of mode {d}": result.total[f"{kind}_{d}"] for d in result.directions}
+        written.append(
+            plots.sensitivity_chart(
+                f"{result.problem}, variant {result.variant}: total Sobol indices of the {kind} "
+                f"({result.samples} model runs, SALib)",
+                responses,
+                names,
+                "total Sobol index ST (-)",
+                out / f"sensitivity_sobol_{kind}.png",
+            )
+        )
+    return written
+
+
+def write_frf(study: FrfStudy, problem: Problem, out: Path) -> list[Path]:
+    header, rows = frf_rows(study)
+    written = [report.write_atomic(out / "frf.csv", report.csv_text(header, rows))]
+    title = f"{study.problem}: response to excitation '{study.excitation}'\n{study.damping}"
+    for body in problem.body_names:
+        panels, ylabels = {}, {}
+        for k, direction in enumerate(DIRECTIONS):
+            panel = f"{body} CG, {direction}"
+            rotation = direction.startswith("r")
+            ylabels[panel] = "amplitude (mrad)" if rotation else "amplitude (mm)"
+            panels[panel] = {
+                r.variant: (r.frequencies_hz, 1000 * np.abs(r.bodies[body][:, k]))
+                for r in study.responses
+                if np.any(r.bodies[body][:, k])
+            }
+        written.append(plots.response_chart(title, panels, ylabels, out / f"frf_{body}.png"))
+    mounts = list(study.responses[0].forces)
+    force_panels = {
+        f"force through {m}": {
+            r.variant: (r.frequencies_hz, np.linalg.norm(r.forces[m], axis=1))
+            for r in study.responses
+            if np.any(r.forces[m])
+        }
+        for m in mounts
+    }
+    written.append(
+        plots.response_chart(
+            title, force_panels, dict.fromkeys(force_panels, "|force| (N)"), out / "frf_forces.png"
+        )
+    )
+    return written
+
+
+def write_compare(problem: Problem, comparisons: list[VariantModes], out: Path) -> list[Path]:
+    header, rows = report.comparison_rows(comparisons)
+    written = [
+        report.write_atomic(out / "compare.csv", report.csv_text(header, rows)),
+        report.write_atomic(out / "compare.md", report.comparison_markdown(problem, comparisons)),
+    ]
+    shapes = compare_mode_shapes(problem)
+    if shapes is not None:
+        directions, dofs, energies = shapes
+        written.append(
+            plots.mode_shape_chart(
+                f"{problem.name}: kinetic energy of each {problem.powertrain} mode over the "
+                f"{problem.powertrain}'s DOFs, by variant",
+                directions,
+                dofs,
+                energies,
+                out / "mode_shapes.png",
+            )
+        )
+    return written

@@ -1,23 +1,34 @@
-"""Figures, written atomically as PNG. Matplotlib runs headless (Agg)."""
+"""Figures, written atomically as PNG. Matplotlib runs headless (Agg).
+
+pyplot is imported on the first figure, not with the module: it costs about half a second,
+which every CLI start-up would otherwise pay.
+"""
 
 from __future__ import annotations
 
 import io
+from functools import cache
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from .report import write_atomic
 
 
+@cache
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot
+
+    return matplotlib.pyplot
+
+
 def save(figure, path: str | Path) -> Path:
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=120, bbox_inches="tight", metadata={"Software": None})
-    plt.close(figure)
+    _pyplot().close(figure)
     return write_atomic(path, buffer.getvalue())
 
 
@@ -25,7 +36,7 @@ def decoupling_chart(
     title: str, directions: list[str], series: dict[str, list[float | None]], path: str | Path
 ) -> Path:
     """Grouped bars of decoupling rates (%) per mode direction, like the paper's Fig. 9."""
-    figure, axes = plt.subplots(figsize=(10, 4.8))
+    figure, axes = _pyplot().subplots(figsize=(10, 4.8))
     width = 0.8 / max(len(series), 1)
     positions = np.arange(len(directions))
     styles = [{"color": c} for c in ("#9bb7d4", "#1f4e79", "#e8b38a", "#a0522d")]
@@ -54,7 +65,7 @@ def pareto_chart(
     title: str, f1: list[float], f2_mm: list[float], optimal: list[bool], path: str | Path
 ) -> Path:
     """The F1-F2 trade-off: decoupling objective against body response."""
-    figure, axes = plt.subplots(figsize=(7, 4.5))
+    figure, axes = _pyplot().subplots(figsize=(7, 4.5))
     good = np.array(optimal, bool)
     f1_values, f2_values = np.array(f1, float), 1000 * np.array(f2_mm, float)  # in µm
     axes.plot(f1_values[good], f2_values[good], "o-", color="#1f4e79", label="verified optimal")
@@ -74,4 +85,121 @@ def pareto_chart(
     axes.set_title(title, fontsize=10)
     axes.grid(alpha=0.3)
     axes.legend(fontsize=8)
+    return save(figure, path)
+
+
+def _grid(count: int, columns: int, size: tuple[float, float]):
+    rows = -(-count // columns)
+    figure, axes = _pyplot().subplots(rows, columns, figsize=size, squeeze=False)
+    for extra in axes.flat[count:]:
+        extra.set_visible(False)
+    return figure, list(axes.flat)
+
+
+def sweep_chart(
+    title: str,
+    factors: tuple[float, ...],
+    panels: dict[str, np.ndarray],
+    directions: tuple[str, ...],
+    path: str | Path,
+) -> Path:
+    """Normalized frequency of each tracked mode against the stiffness factor, one panel per
+    mount, like Figs. 4-6."""
+    figure, axes = _grid(len(panels), min(len(panels), 3), (4.3 * min(len(panels), 3), 4.4))
+    markers = "os^Dvx"
+    for ax, (label, normalized) in zip(axes, panels.items(), strict=False):
+        for j, direction in enumerate(directions):
+            ax.plot(
+                factors,
+                normalized[:, j],
+                marker=markers[j % 6],
+                markersize=4,
+                label=f"mode {direction}",
+            )
+        ax.set_xscale("log")
+        ax.set_xlabel("stiffness factor (-)")
+        ax.set_ylabel("f / f nominal (-)")
+        ax.set_title(label, fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=7, ncol=2)
+    figure.suptitle(title, fontsize=10)
+    figure.tight_layout()
+    return save(figure, path)
+
+
+def sensitivity_chart(
+    title: str,
+    responses: dict[str, np.ndarray],
+    names: tuple[str, ...],
+    xlabel: str,
+    path: str | Path,
+    top: int = 8,
+) -> Path:
+    """Pareto charts like Fig. 7: per response, the largest effects as sorted bars."""
+    figure, axes = _grid(len(responses), 3, (14, 3.2 * -(-len(responses) // 3)))
+    for ax, (response, values) in zip(axes, responses.items(), strict=False):
+        values = np.nan_to_num(np.asarray(values, float))
+        order = np.argsort(-np.abs(values))[:top][::-1]
+        colours = ["#1f4e79" if values[k] >= 0 else "#b22222" for k in order]
+        ax.barh([names[k] for k in order], values[order], color=colours)
+        ax.set_title(response, fontsize=9)
+        ax.set_xlabel(xlabel, fontsize=8)
+        ax.tick_params(axis="y", labelsize=7)
+        ax.grid(axis="x", alpha=0.3)
+        ax.axvline(0, color="black", linewidth=0.6)
+    figure.suptitle(title, fontsize=10)
+    figure.tight_layout()
+    return save(figure, path)
+
+
+def response_chart(
+    title: str,
+    panels: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]],
+    ylabels: dict[str, str],
+    path: str | Path,
+) -> Path:
+    """Amplitude against frequency: one panel per direction or element (`panels`: panel title
+    -> label -> (frequencies, amplitudes)), one line per variant, log amplitude axis."""
+    figure, axes = _grid(len(panels), 3, (14, 3.4 * -(-len(panels) // 3)))
+    for ax, (panel, series) in zip(axes, panels.items(), strict=False):
+        for label, (frequencies, amplitude) in series.items():
+            ax.semilogy(frequencies, np.maximum(amplitude, 1e-30), label=label, linewidth=1.1)
+        ax.set_title(panel, fontsize=9)
+        ax.set_xlabel("frequency (Hz)", fontsize=8)
+        ax.set_ylabel(ylabels[panel], fontsize=8)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    figure.suptitle(title, fontsize=10)
+    figure.tight_layout()
+    return save(figure, path)
+
+
+def mode_shape_chart(
+    title: str,
+    directions: list[str],
+    dofs: list[str],
+    energies: dict[str, np.ndarray],
+    path: str | Path,
+) -> Path:
+    """Kinetic-energy distribution (%) of each powertrain mode over the powertrain's DOFs, as
+    grouped bars per variant, like Fig. 3."""
+    figure, axes = _grid(len(directions), 3, (14, 6.6))
+    width = 0.8 / max(len(energies), 1)
+    positions = np.arange(len(dofs))
+    for j, (ax, direction) in enumerate(zip(axes, directions, strict=False)):
+        for k, (label, energy) in enumerate(energies.items()):
+            ax.bar(
+                positions + (k - (len(energies) - 1) / 2) * width,
+                100 * energy[j],
+                width,
+                label=label,
+            )
+        ax.set_xticks(positions, dofs, fontsize=8)
+        ax.set_ylim(-5, 105)
+        ax.set_ylabel("kinetic energy (%)", fontsize=8)
+        ax.set_title(f"mode {direction}", fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    figure.suptitle(title, fontsize=10)
+    figure.tight_layout()
     return save(figure, path)

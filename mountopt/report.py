@@ -15,7 +15,7 @@ import numpy as np
 
 from .modal import ModalResult
 from .model import System
-from .problem import Problem
+from .problem import DIRECTIONS, Problem
 from .studies import VariantModes
 
 
@@ -124,6 +124,69 @@ def comparison_document(problem: Problem, comparisons: list[VariantModes]) -> di
             for c in comparisons
         ],
     }
+
+
+def comparison_rows(comparisons: list[VariantModes]) -> tuple[list[str], list[list]]:
+    header = [
+        "variant",
+        "dof",
+        "direction",
+        "mode_index",
+        "frequency_hz",
+        "reference_hz",
+        "deviation",
+        "decoupling",
+        "reference_decoupling",
+    ]
+    rows = [
+        [
+            c.variant,
+            c.dof,
+            m.direction,
+            m.mode_index + 1,
+            m.frequency_hz,
+            m.reference_frequency_hz,
+            m.frequency_deviation,
+            m.decoupling,
+            m.reference_decoupling,
+        ]
+        for c in comparisons
+        for m in c.modes
+    ]
+    return header, rows
+
+
+def _optional(value: float | None, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def comparison_markdown(problem: Problem, comparisons: list[VariantModes]) -> str:
+    lines = [
+        f"# {problem.name}: the {problem.powertrain} modes of every variant",
+        "",
+        "Ours beside the problem's reference values ('-' where it has none). Deviation is "
+        "ours / reference - 1; rates in %.",
+        "",
+    ]
+    header = ["mode"]
+    for c in comparisons:
+        header += [f"{c.variant} f (Hz)", "ref", "dev %", "rate %", "ref %"]
+    rows = []
+    for direction in (m.direction for m in comparisons[0].modes):
+        row = [direction]
+        for c in comparisons:
+            m = next(x for x in c.modes if x.direction == direction)
+            deviation = m.frequency_deviation
+            reference_rate = m.reference_decoupling
+            row += [
+                f"{m.frequency_hz:.4f}",
+                _optional(m.reference_frequency_hz, ".4f"),
+                _optional(None if deviation is None else 100 * deviation, "+.1f"),
+                f"{100 * m.decoupling:.2f}",
+                _optional(None if reference_rate is None else 100 * reference_rate, ".2f"),
+            ]
+        rows.append(row)
+    return "\n".join(lines + _markdown_table(header, rows)) + "\n"
 
 
 def _cell(value: float | None, spec: str, width: int) -> str:
@@ -475,3 +538,155 @@ def format_pareto(front) -> str:
         "\n".join(lines + _text_table(["point", "epsilon", "status", "F1", "F2 (mm)"], table))
         + "\n"
     )
+
+
+# --- studies ----------------------------------------------------------------------------------
+
+
+def _array(values) -> list:
+    return [None if not np.isfinite(v) else float(v) for v in np.ravel(values)]
+
+
+def sweep_document(result) -> dict:
+    return {
+        "problem": result.problem,
+        "variant": result.variant,
+        "factors": list(result.factors),
+        "directions": list(result.directions),
+        "nominal_hz": _array(result.nominal_hz),
+        "cases": [
+            {
+                "mount": case.mount,
+                "component": case.component,
+                "frequencies_hz": case.frequencies_hz.tolist(),
+                "normalized": result.normalized(case).tolist(),
+                "mac": case.mac.tolist(),
+            }
+            for case in result.cases
+        ],
+    }
+
+
+def format_sweep(result) -> str:
+    lines = [
+        f"{result.problem}, variant {result.variant}: f / f nominal of the "
+        "tracked modes, at the largest and smallest factor",
+        "",
+    ]
+    low, high = int(np.argmin(result.factors)), int(np.argmax(result.factors))
+    header = (
+        ["stiffness"]
+        + [f"{d} x{result.factors[low]:g}" for d in result.directions]
+        + [f"{d} x{result.factors[high]:g}" for d in result.directions]
+    )
+    rows = [
+        [f"{case.mount}.{case.component}"]
+        + [f"{v:.3f}" for v in result.normalized(case)[low]]
+        + [f"{v:.3f}" for v in result.normalized(case)[high]]
+        for case in result.cases
+    ]
+    return "\n".join(lines + _text_table(header, rows)) + "\n"
+
+
+def local_sensitivity_document(result) -> dict:
+    return {
+        "problem": result.problem,
+        "variant": result.variant,
+        "method": "local",
+        "directions": list(result.directions),
+        "parameters": list(result.parameters),
+        "frequencies_hz": _array(result.frequencies_hz),
+        "decoupling": _array(result.decoupling),
+        "frequency_derivative_si": result.frequency_derivative.tolist(),
+        "decoupling_derivative_si": result.decoupling_derivative.tolist(),
+        "frequency_elasticity": [_array(r) for r in result.frequency_elasticity],
+        "decoupling_elasticity": [_array(r) for r in result.decoupling_elasticity],
+    }
+
+
+def _top(values: np.ndarray, names, count: int = 3) -> str:
+    values = np.nan_to_num(values)
+    order = np.argsort(-np.abs(values))[:count]
+    return ", ".join(f"{names[k]} {values[k]:+.3f}" for k in order)
+
+
+def format_local_sensitivity(result) -> str:
+    names = [n.removeprefix("mounts.") for n in result.parameters]
+    lines = [
+        f"{result.problem}, variant {result.variant}: the largest elasticities "
+        "(k / y) dy / dk at the nominal design",
+        "",
+    ]
+    rows = [
+        [
+            f"mode {d}",
+            _top(result.frequency_elasticity[a], names),
+            _top(result.decoupling_elasticity[a], names),
+        ]
+        for a, d in enumerate(result.directions)
+    ]
+    return "\n".join(lines + _text_table(["response", "frequency", "decoupling rate"], rows)) + "\n"
+
+
+def sobol_document(result) -> dict:
+    return {
+        "problem": result.problem,
+        "variant": result.variant,
+        "method": "sobol",
+        "model_runs": result.samples,
+        "variables": list(result.variables),
+        "first_order": {k: _array(v) for k, v in result.first_order.items()},
+        "total": {k: _array(v) for k, v in result.total.items()},
+        "first_order_conf": {k: _array(v) for k, v in result.first_order_conf.items()},
+        "total_conf": {k: _array(v) for k, v in result.total_conf.items()},
+    }
+
+
+def format_sobol(result) -> str:
+    names = [n.removeprefix("mounts.") for n in result.variables]
+    lines = [
+        f"{result.problem}, variant {result.variant}: the largest total Sobol indices "
+        f"({result.samples} model runs)",
+        "",
+    ]
+    rows = [[key, _top(result.total[key], names)] for key in result.total]
+    return "\n".join(lines + _text_table(["response", "total index ST"], rows)) + "\n"
+
+
+def frf_document(study) -> dict:
+    variants = []
+    for response in study.responses:
+        peaks = {}
+        for body, amplitudes in response.bodies.items():
+            for k, direction in enumerate(DIRECTIONS):
+                magnitude = np.abs(amplitudes[:, k])
+                if magnitude.any():
+                    j = int(np.argmax(magnitude))
+                    peaks[f"{body}.{direction}"] = {
+                        "frequency_hz": float(response.frequencies_hz[j]),
+                        "amplitude": float(1000 * magnitude[j]),
+                    }
+        variants.append({"variant": response.variant, "peaks": peaks})
+    return {
+        "problem": study.problem,
+        "excitation": study.excitation,
+        "damping": study.damping,
+        "units": {"translation": "mm", "rotation": "mrad", "force": "N"},
+        "variants": variants,
+    }
+
+
+def format_frf(study) -> str:
+    document = frf_document(study)
+    lines = [
+        f"{study.problem}: response to '{study.excitation}' ({study.damping})",
+        "",
+        "Largest CG amplitude of each body (mm or mrad) and where it occurs:",
+    ]
+    rows = []
+    for variant in document["variants"]:
+        for key, peak in variant["peaks"].items():
+            rows.append(
+                [variant["variant"], key, f"{peak['frequency_hz']:.2f}", f"{peak['amplitude']:.4g}"]
+            )
+    return "\n".join(lines + _text_table(["variant", "DOF", "at (Hz)", "peak"], rows)) + "\n"

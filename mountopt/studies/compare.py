@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .modal import analyse, body_modes
-from .model import build_system
-from .problem import Problem
+import numpy as np
+
+from ..modal import analyse, body_modes
+from ..model import build_system
+from ..problem import DIRECTIONS, Problem
 
 
 @dataclass(frozen=True)
@@ -56,3 +58,22 @@ def compare_variants(problem: Problem) -> list[VariantModes]:
         )
         comparisons.append(VariantModes(variant.name, system.size, modes))
     return comparisons
+
+
+def compare_mode_shapes(problem: Problem):
+    """Per variant, the energy (fractions) of each powertrain mode over the powertrain's DOFs:
+    (directions, DOF names, {variant: (modes, DOFs) array}), or None if no variant frees the
+    powertrain fully."""
+    energies, directions = {}, None
+    for variant in problem.variants:
+        system = build_system(problem, variant)
+        rows = [k for k, (body, _) in enumerate(system.dofs) if body == problem.powertrain]
+        if len(rows) != 6:
+            continue
+        result = analyse(system)
+        tracked = body_modes(result, problem.powertrain)
+        directions = [t.direction for t in tracked]
+        energies[variant.name] = np.array([result.energy[rows, t.mode_index] for t in tracked])
+    if not energies:
+        return None
+    return directions, list(DIRECTIONS), energies

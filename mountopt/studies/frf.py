@@ -1,0 +1,132 @@
+"""Frequency response (section 4.2, Fig. 8): `(K + i D - w^2 M) q = f` over a frequency range.
+
+D is the structural damping of the elements' loss factors. Without any, the system is
+undamped and its response is unbounded at each natural frequency; `loss_factor` then assumes
+one for every element that has none, and the result says which was used.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..errors import InputError
+from ..model import build_system
+from ..problem import DIRECTIONS, Problem
+from ..response import load_vector
+
+
+@dataclass(frozen=True)
+class FrequencyResponse:
+    variant: str
+    frequencies_hz: np.ndarray  # (F,)
+    bodies: dict[str, np.ndarray]  # body -> (F, 6) complex CG amplitudes (m, rad); 0 if held
+    forces: dict[str, np.ndarray]  # element -> (F, 3) complex force it exerts on its 2nd body (N)
+
+
+@dataclass(frozen=True)
+class FrfStudy:
+    problem: str
+    excitation: str
+    damping: str  # how the system is damped, in words
+    responses: tuple[FrequencyResponse, ...]
+
+
+def parse_range(text: str) -> tuple[float, float]:
+    try:
+        low, high = (float(part) for part in text.split(":"))
+    except ValueError:
+        raise InputError([f"--range: expected LOW:HIGH in Hz, got {text!r}"]) from None
+    if not (np.isfinite(low) and np.isfinite(high)) or low <= 0 or high <= low:
+        raise InputError([f"--range: needs 0 < LOW < HIGH, got {text!r}"])
+    return low, high
+
+
+def _damped(problem: Problem, loss_factor: float | None) -> tuple[Problem, str]:
+    given = [m.name for m in problem.mounts if m.loss_factor > 0]
+    if loss_factor is None:
+        if given:
+            return problem, f"structural damping from the loss factors of {', '.join(given)}"
+        return problem, (
+            "undamped: the problem gives no loss factor, so the response is "
+            "unbounded at each natural frequency (use --loss-factor)"
+        )
+    if loss_factor < 0:
+        raise InputError([f"--loss-factor: must be >= 0, got {loss_factor}"])
+    mounts = tuple(
+        m if m.loss_factor > 0 else replace(m, loss_factor=loss_factor) for m in problem.mounts
+    )
+    note = f"structural damping, loss factor {loss_factor:g} assumed for every element without one"
+    return replace(problem, mounts=mounts), note
+
+
+def frequency_response(
+    problem: Problem,
+    excitation: str,
+    variants: Iterable[str] | None = None,
+    frequency_range: tuple[float, float] = (1.0, 50.0),
+    points: int = 491,
+    loss_factor: float | None = None,
+    progress: Callable[[list], Iterable] | None = None,
+) -> FrfStudy:
+    if excitation not in problem.excitations:
+        known = ", ".join(problem.excitations) or "none in the file"
+        raise InputError([f"--excitation: unknown excitation '{excitation}' (known: {known})"])
+    if points < 2:
+        raise InputError([f"--points: need at least 2, got {points}"])
+    names = [v.name for v in problem.variants] if variants is None else list(variants)
+    for name in names:
+        problem.variant(name)
+    damped, note = _damped(problem, loss_factor)
+    frequencies = np.linspace(*frequency_range, points)
+    responses = [
+        _variant_response(damped, name, problem.excitations[excitation], frequencies)
+        for name in (progress or (lambda items: items))(names)
+    ]
+    return FrfStudy(problem.name, excitation, note, tuple(responses))
+
+
+def _variant_response(problem: Problem, variant: str, excitation, frequencies: np.ndarray):
+    system = build_system(problem, variant)
+    matrices = system.matrices()
+    omega2 = (2 * np.pi * frequencies) ** 2
+    dynamic = (matrices.stiffness + 1j * matrices.damping)[None] - omega2[:, None, None] * (
+        matrices.mass[None]
+    )
+    forces = np.broadcast_to(
+        load_vector(system, excitation).astype(complex), (len(omega2), system.size)
+    )
+    q = np.linalg.solve(dynamic, forces[..., None])[..., 0]  # (F, n)
+    bodies = {}
+    for body in problem.body_names:
+        amplitudes = np.zeros((len(frequencies), 6), complex)
+        for k, direction in enumerate(DIRECTIONS):
+            if (body, direction) in system.dofs:
+                amplitudes[:, k] = q[:, system.dof_index(body, direction)]
+        bodies[body] = amplitudes
+    transmitted = {}
+    for mount, (deflection, stiffness) in zip(problem.mounts, system.elements(), strict=True):
+        complex_stiffness = stiffness * (1 + 1j * mount.loss_factor)
+        transmitted[mount.name] = q @ (complex_stiffness @ deflection).T
+    return FrequencyResponse(system.variant.name, frequencies, bodies, transmitted)
+
+
+def frf_rows(study: FrfStudy) -> tuple[list[str], list[list]]:
+    """Amplitudes: CG translations in mm, rotations in mrad, forces in N."""
+    first = study.responses[0]
+    bodies = list(first.bodies)
+    mounts = list(first.forces)
+    header = ["variant", "frequency_hz"]
+    header += [f"{b}.{d}_{'mm' if d in 'xyz' else 'mrad'}" for b in bodies for d in DIRECTIONS]
+    header += [f"force.{m}_n" for m in mounts]
+    rows = []
+    for response in study.responses:
+        for k, frequency in enumerate(response.frequencies_hz):
+            row = [response.variant, frequency]
+            for body in bodies:
+                row += list(1000 * np.abs(response.bodies[body][k]))
+            row += [float(np.linalg.norm(response.forces[m][k])) for m in mounts]
+            rows.append(row)
+    return header, rows

@@ -1,0 +1,268 @@
+"""Sensitivity of the powertrain modes to the mounts (section 4.1, Fig. 7).
+
+- **local**: exact derivatives at the nominal design. CasADi differentiates K by every
+  parameter; the eigen-derivatives follow from the modes: `dlambda_j = phi_j' dK phi_j` and,
+  with the full modal basis, `dphi_j = sum_{i != j} phi_i (phi_i' dK phi_j) / (lambda_j -
+  lambda_i)` (M does not depend on mount parameters). A rate `E_kj = phi_kj (M phi_j)_k` then
+  changes by `dphi_kj (M phi_j)_k + phi_kj (M dphi_j)_k`. Shown as elasticities `(k/f) df/dk`.
+- **sobol**: first-order and total Sobol indices over the design variables' bounds, with
+  SALib's Sobol' sampling and analysis; the model runs in batches (stacked `eigh`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..design import design_space
+from ..errors import InputError
+from ..modal import analyse, batch_analysis, batch_body_modes, body_modes
+from ..model import System, build_system
+from ..problem import AXES, LOCAL_AXES, DesignVariable, Problem
+from .sweep import powertrain_mounts
+
+TWO_PI = 2 * np.pi
+FILE_UNIT = {"stiffness": 1e3, "position": 1e-3}  # SI per file unit (N/m per N/mm, m per mm)
+
+
+@dataclass(frozen=True)
+class LocalSensitivity:
+    problem: str
+    variant: str
+    directions: tuple[str, ...]
+    parameters: tuple[str, ...]
+    values: np.ndarray  # SI
+    frequencies_hz: np.ndarray
+    decoupling: np.ndarray
+    frequency_derivative: np.ndarray  # (modes, parameters), Hz per SI unit
+    decoupling_derivative: np.ndarray  # (modes, parameters), per SI unit
+
+    def is_stiffness(self) -> np.ndarray:
+        return np.array([".stiffness." in name for name in self.parameters])
+
+    @property
+    def frequency_elasticity(self) -> np.ndarray:
+        """(k/f) df/dk; NaN for positions, whose elasticity would depend on the origin."""
+        elasticity = self.frequency_derivative * self.values / self.frequencies_hz[:, None]
+        return np.where(self.is_stiffness(), elasticity, np.nan)
+
+    @property
+    def decoupling_elasticity(self) -> np.ndarray:
+        elasticity = self.decoupling_derivative * self.values / self.decoupling[:, None]
+        return np.where(self.is_stiffness(), elasticity, np.nan)
+
+
+def _parameter_names(problem: Problem, include_positions: bool) -> list[str]:
+    names = []
+    for mount in powertrain_mounts(problem):
+        names += [f"mounts.{mount}.stiffness.{c}" for c in LOCAL_AXES]
+        if include_positions:
+            names += [f"mounts.{mount}.position.{c}" for c in AXES]
+    return names
+
+
+def eigen_derivatives(
+    mass: np.ndarray,
+    eigenvalues: np.ndarray,
+    shapes: np.ndarray,
+    d_stiffness: np.ndarray,
+    modes: list[int],
+    rows: list[int],
+) -> tuple[np.ndarray, np.ndarray]:
+    """d(lambda_j) and d(E[row_j, j]) of the chosen modes for each dK (constant M)."""
+    d_lambda = np.empty((len(modes), len(d_stiffness)))
+    d_energy = np.empty_like(d_lambda)
+    for a, (j, row) in enumerate(zip(modes, rows, strict=True)):
+        phi = shapes[:, j]
+        coupling = np.einsum("ki,pkl,l->pi", shapes, d_stiffness, phi)  # phi_i' dK phi_j
+        gaps = eigenvalues[j] - eigenvalues
+        gaps[j] = np.inf
+        d_phi = (coupling / gaps) @ shapes.T  # (parameters, n)
+        d_lambda[a] = coupling[:, j]
+        d_energy[a] = d_phi[:, row] * (mass @ phi)[row] + phi[row] * (d_phi @ mass.T)[:, row]
+    return d_lambda, d_energy
+
+
+def local_sensitivity(
+    problem: Problem, variant: str | None = None, include_positions: bool = False
+) -> LocalSensitivity:
+    system = build_system(problem, variant)
+    names = _parameter_names(problem, include_positions)
+    indices = [system.parameters.index(n) for n in names]
+    result = analyse(system)
+    tracked = body_modes(result, problem.powertrain)
+    modes = [t.mode_index for t in tracked]
+    rows = [system.dof_index(problem.powertrain, t.direction) for t in tracked]
+    d_lambda, d_energy = eigen_derivatives(
+        system.matrices().mass,
+        result.eigenvalues,
+        result.shapes,
+        system.stiffness_derivatives(indices),
+        modes,
+        rows,
+    )
+    frequencies = np.array([t.frequency_hz for t in tracked])
+    return LocalSensitivity(
+        problem=problem.name,
+        variant=system.variant.name,
+        directions=tuple(t.direction for t in tracked),
+        parameters=tuple(names),
+        values=system.parameters.nominal[indices],
+        frequencies_hz=frequencies,
+        decoupling=np.array([t.decoupling for t in tracked]),
+        frequency_derivative=d_lambda / (2 * TWO_PI**2 * frequencies[:, None]),
+        decoupling_derivative=d_energy,
+    )
+
+
+def local_rows(result: LocalSensitivity) -> tuple[list[str], list[list]]:
+    header = ["response", "parameter", "value", "derivative_per_file_unit", "elasticity"]
+    rows = []
+    for kind, derivative, elasticity in (
+        ("frequency", result.frequency_derivative, result.frequency_elasticity),
+        ("decoupling", result.decoupling_derivative, result.decoupling_elasticity),
+    ):
+        for a, direction in enumerate(result.directions):
+            for p, name in enumerate(result.parameters):
+                unit = FILE_UNIT[name.split(".")[2]]
+                rows.append(
+                    [
+                        f"{kind}_{direction}",
+                        name,
+                        result.values[p] / unit,
+                        derivative[a, p] * unit,
+                        elasticity[a, p],
+                    ]
+                )
+    return header, rows
+
+
+# --- Sobol indices --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SobolResult:
+    problem: str
+    variant: str
+    directions: tuple[str, ...]
+    variables: tuple[str, ...]  # scalar design parameters
+    samples: int  # model evaluations
+    first_order: dict[str, np.ndarray]  # response -> (variables,)
+    total: dict[str, np.ndarray]
+    first_order_conf: dict[str, np.ndarray]
+    total_conf: dict[str, np.ndarray]
+
+
+def _default_variables(problem: Problem) -> tuple[DesignVariable, ...]:
+    """The engine mounts' stiffness components, +-30 %, when the file has no variables."""
+    variables = []
+    for name in powertrain_mounts(problem):
+        mount = problem.mount(name)
+        variables.append(
+            DesignVariable(
+                path=f"mounts.{name}.stiffness",
+                parameters=tuple(f"mounts.{name}.stiffness.{c}" for c in LOCAL_AXES),
+                lower=tuple(0.7 * k for k in mount.stiffness),
+                upper=tuple(1.3 * k for k in mount.stiffness),
+                initial=mount.stiffness,
+                to_file=1e-3,
+                scalar=False,
+            )
+        )
+    return tuple(variables)
+
+
+def sobol_sensitivity(
+    problem: Problem,
+    variant: str | None = None,
+    samples: int = 1024,
+    seed: int = 0,
+    variables: tuple[DesignVariable, ...] | None = None,
+    progress: Callable[[list], Iterable] | None = None,
+) -> SobolResult:
+    """Sobol indices of the powertrain modes' frequencies and rates over the variables' box.
+
+    `samples` is the base sample count N of Saltelli's scheme (a power of 2); the model runs
+    N (D + 2) times, in batches.
+    """
+    from SALib.analyze import sobol as sobol_analyze  # SALib loads only for this study
+    from SALib.sample import sobol as sobol_sample
+
+    if samples < 2 or samples & (samples - 1):
+        raise InputError([f"--samples: must be a power of 2 of at least 2, got {samples}"])
+    if variables is None:
+        variables = problem.optimization.variables if problem.optimization else None
+    variables = variables or _default_variables(problem)
+    system = build_system(problem, variant)
+    space = design_space(variables, system.parameters)
+    definition = {
+        "num_vars": space.size,
+        "names": list(space.names),
+        "bounds": [[0.0, 1.0]] * space.size,
+    }
+    unit = sobol_sample.sample(definition, samples, calc_second_order=False, seed=seed)
+    parameters = np.tile(system.parameters.nominal, (len(unit), 1))
+    parameters[:, space.indices] = space.lower + unit * space.span
+    directions, frequencies, rates = _batched(system, parameters, problem.powertrain, progress)
+    first, total, first_conf, total_conf = {}, {}, {}, {}
+    for kind, values in (("frequency", frequencies), ("decoupling", rates)):
+        for a, direction in enumerate(directions):
+            key = f"{kind}_{direction}"
+            response = values[:, a]
+            if np.ptp(response) <= 1e-12 * max(1.0, float(np.abs(response).max())):
+                zero = np.zeros(space.size)  # a response that does not vary depends on nothing
+                first[key], total[key], first_conf[key], total_conf[key] = (zero,) * 4
+                continue
+            # SALib treats a seed of 0 as "no seed", so its bootstrap gets seed + 1.
+            indices = sobol_analyze.analyze(
+                definition, values[:, a], calc_second_order=False, seed=seed + 1
+            )
+            first[key], total[key] = indices["S1"], indices["ST"]
+            first_conf[key], total_conf[key] = indices["S1_conf"], indices["ST_conf"]
+    return SobolResult(
+        problem.name,
+        system.variant.name,
+        directions,
+        space.names,
+        len(unit),
+        first,
+        total,
+        first_conf,
+        total_conf,
+    )
+
+
+def _batched(
+    system: System,
+    parameters: np.ndarray,
+    body: str,
+    progress: Callable[[list], Iterable] | None,
+    chunk: int = 8192,
+):
+    starts = list(range(0, len(parameters), chunk))
+    frequencies, rates, directions = [], [], ()
+    for start in (progress or (lambda items: items))(starts):
+        batch = batch_analysis(system, parameters[start : start + chunk])
+        directions, f, r = batch_body_modes(batch, body)
+        frequencies.append(f)
+        rates.append(r)
+    return directions, np.concatenate(frequencies), np.concatenate(rates)
+
+
+def sobol_rows(result: SobolResult) -> tuple[list[str], list[list]]:
+    header = ["response", "parameter", "S1", "S1_conf", "ST", "ST_conf"]
+    rows = [
+        [
+            key,
+            name,
+            result.first_order[key][p],
+            result.first_order_conf[key][p],
+            result.total[key][p],
+            result.total_conf[key][p],
+        ]
+        for key in result.first_order
+        for p, name in enumerate(result.variables)
+    ]
+    return header, rows

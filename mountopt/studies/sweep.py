@@ -1,0 +1,146 @@
+"""Stiffness scaling sweep (section 3.2, Figs. 4-6): one component scaled at a time.
+
+The powertrain's modes are followed across the sweep by MAC against the nominal modes (an
+assignment that maximizes the summed MAC), not by sort order, so a mode keeps its name when it
+crosses another.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..modal import analyse, body_modes, mac
+from ..model import System, build_system
+from ..problem import LOCAL_AXES, Problem
+
+PAPER_FACTORS = (0.1, 0.5, 1.0, 2.0, 5.0, 10.0)
+
+
+@dataclass(frozen=True)
+class SweepCase:
+    mount: str
+    component: str  # u, v or w
+    frequencies_hz: np.ndarray  # (factors, modes)
+    mac: np.ndarray  # (factors, modes): of each tracked mode against its nominal shape
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    problem: str
+    variant: str
+    directions: tuple[str, ...]  # the tracked modes, by their nominal direction
+    nominal_hz: np.ndarray
+    factors: tuple[float, ...]
+    cases: tuple[SweepCase, ...]
+
+    def normalized(self, case: SweepCase) -> np.ndarray:
+        return case.frequencies_hz / self.nominal_hz
+
+
+def powertrain_mounts(problem: Problem) -> list[str]:
+    return [m.name for m in problem.mounts if problem.powertrain in m.connects]
+
+
+def check_choices(
+    option: str, chosen: Iterable[str], known: Iterable[str], what: str
+) -> tuple[str, ...]:
+    chosen, known = tuple(chosen), list(known)
+    unknown = [c for c in chosen if c not in known]
+    if unknown:
+        names = ", ".join(map(repr, unknown))
+        raise InputError([f"{option}: unknown {what} {names} (known: {', '.join(known)})"])
+    if not chosen:
+        raise InputError([f"{option}: choose at least one {what}"])
+    return chosen
+
+
+def check_factors(factors: Iterable[float]) -> tuple[float, ...]:
+    factors = tuple(factors)
+    if not factors:
+        raise InputError(["--factors: give at least one factor"])
+    bad = [f for f in factors if not np.isfinite(f) or f <= 0]
+    if bad:
+        raise InputError([f"--factors: every factor must be a finite number > 0, got {bad}"])
+    return factors
+
+
+def _track(system: System, p: np.ndarray, shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Frequencies and MAC of the modes at p that best match the nominal `shapes` (columns)."""
+    from scipy.optimize import linear_sum_assignment  # slow to import; only for this study
+
+    result = analyse(system, p)
+    mass = system.matrices(p).mass
+    macs = np.array([mac(mass, shapes[:, j], result.shapes) for j in range(shapes.shape[1])])
+    rows, cols = linear_sum_assignment(macs, maximize=True)
+    order = np.argsort(rows)
+    return result.frequencies_hz[cols[order]], macs[rows[order], cols[order]]
+
+
+def stiffness_sweep(
+    problem: Problem,
+    variant: str | None = None,
+    factors: Iterable[float] = PAPER_FACTORS,
+    mounts: Iterable[str] | None = None,
+    components: Iterable[str] = LOCAL_AXES,
+    progress: Callable[[list], Iterable] | None = None,
+) -> SweepResult:
+    """Scales each chosen stiffness component by each factor, the others nominal."""
+    factors = check_factors(factors)
+    mount_names = check_choices(
+        "--mounts",
+        powertrain_mounts(problem) if mounts is None else mounts,
+        [m.name for m in problem.mounts],
+        "mount",
+    )
+    components = check_choices("--directions", components, LOCAL_AXES, "direction")
+    system = build_system(problem, variant)
+    nominal = system.parameters.nominal
+    reference = analyse(system)
+    tracked = body_modes(reference, problem.powertrain)
+    shapes = reference.shapes[:, [t.mode_index for t in tracked]]
+    jobs = [(m, c) for m in mount_names for c in components]
+    cases = []
+    for mount, component in (progress or (lambda items: items))(jobs):
+        index = system.parameters.index(f"mounts.{mount}.stiffness.{component}")
+        frequencies, macs = [], []
+        for factor in factors:
+            p = nominal.copy()
+            p[index] *= factor
+            f, m = _track(system, p, shapes)
+            frequencies.append(f)
+            macs.append(m)
+        cases.append(SweepCase(mount, component, np.array(frequencies), np.array(macs)))
+    return SweepResult(
+        problem=problem.name,
+        variant=system.variant.name,
+        directions=tuple(t.direction for t in tracked),
+        nominal_hz=np.array([t.frequency_hz for t in tracked]),
+        factors=factors,
+        cases=tuple(cases),
+    )
+
+
+def sweep_rows(result: SweepResult) -> tuple[list[str], list[list]]:
+    header = ["mount", "component", "factor"]
+    header += [f"f_{d}_hz" for d in result.directions]
+    header += [f"f_{d}_normalized" for d in result.directions]
+    header += [f"mac_{d}" for d in result.directions]
+    rows = []
+    for case in result.cases:
+        normalized = result.normalized(case)
+        for k, factor in enumerate(result.factors):
+            rows.append(
+                [
+                    case.mount,
+                    case.component,
+                    factor,
+                    *case.frequencies_hz[k],
+                    *normalized[k],
+                    *case.mac[k],
+                ]
+            )
+    return header, rows
