@@ -15,6 +15,7 @@ import click
 
 from . import optimize, outputs, report, solvers
 from .errors import InputError
+from .instructions import UnsupportedOperation
 from .modal import analyse, unheld_directions
 from .model import System, build_system
 from .problem import Problem
@@ -525,7 +526,11 @@ def export_nlp(problem: str, formats: tuple[str, ...], out: str | None, as_json:
     loaded = _load(problem)
     chosen = EXPORT_FORMATS if "all" in formats else tuple(dict.fromkeys(formats))
     folder = Path(out) if out else default_out(problem) / "export"
-    written = export.export_problem(loaded, chosen, folder, Path(problem).stem)
+    try:
+        written = export.export_problem(loaded, chosen, folder, Path(problem).stem)
+    except UnsupportedOperation as error:
+        click.echo(f"error: the NLP cannot be exported: {error}", err=True)
+        sys.exit(EXIT_NOT_OPTIMAL)
     document = {"problem": loaded.name, "formats": list(chosen), "files": list(map(str, written))}
     _emit(document, "wrote " + ", ".join(map(str, written)) + "\n", as_json)
 

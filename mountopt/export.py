@@ -1,0 +1,541 @@
+"""The decoupling NLP for other solvers: AMPL `.nl`, CasADi `Function.save` files and C code.
+
+Every format holds exactly the NLP that `mountopt solve` solves: the same variables, bounds,
+constraints, objective and initial point (`optimize.prepare` and `formulation.warm_start`).
+
+- `nl`: the SX graph is walked instruction by instruction into a Pyomo model
+  (`instructions.walk` with Pyomo operations), and Pyomo's NL writer writes `<stem>.nl`. It is
+  written without symbolic labels, because CasADi's `.nl` reader rejects the comments Pyomo then
+  adds; `<stem>.col` and `<stem>.row` are written here, in the order the writer reports (it puts
+  nonlinear variables and constraints first, so its order is not the NLP's).
+- `casadi`: `<stem>_nlp.casadi`, the Function `nlp(x, p) -> (f, g)`; `<stem>_solver.casadi`,
+  the nlpsol Function of `mountopt solve` with its options; `<stem>_casadi.json`, bounds,
+  initial point and names.
+- `c`: `<stem>.c` and `<stem>.h` from CasADi's code generator (objective, constraints, their
+  derivatives and the Lagrangian Hessian, with sparsity), and `<stem>_data.h` with the bounds
+  and the initial point as static arrays.
+
+Every export also writes `<stem>.map.json`, which maps the NLP variables back to the design
+paths of the problem file; `design_from_solution` applies it.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import re
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from . import instructions, optimize, report, solvers
+from .formulation import warm_start
+from .problem import Problem
+from .schema import DESIGN_PATH
+
+FORMATS = ("nl", "casadi", "c")
+OBJECTIVE_NAME = "objective"
+MAP_FORMAT = "mountopt-export-map"
+
+
+@dataclass(frozen=True)
+class Nlp:
+    """`min f(x, p) s.t. lbg <= g(x, p) <= ubg, lbx <= x <= ubx`, started from `x0`."""
+
+    x: ca.SX
+    p: ca.SX  # empty for the decoupling solve
+    f: ca.SX
+    g: ca.SX
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    x0: np.ndarray
+    p0: np.ndarray
+    variable_names: tuple[str, ...]
+    constraint_names: tuple[str, ...]
+    solver: str
+    solver_options: dict
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.x.numel(), self.g.numel()
+
+    def function(self, walkable: bool = False) -> ca.Function:
+        """`nlp(x, p) -> (f, g)`. `walkable` keeps a work slot per instruction, as
+        `instructions.walk` needs."""
+        options = {"live_variables": False} if walkable else {}
+        return ca.Function(
+            "nlp", [self.x, self.p], [self.f, self.g], ["x", "p"], ["f", "g"], options
+        )
+
+
+def prepared_nlp(prepared: optimize.Prepared) -> Nlp:
+    """The NLP of a prepared optimization, with the initial point `mountopt solve` uses."""
+    formulation, space, settings = prepared.formulation, prepared.space, prepared.settings
+    p0 = np.array([optimize.UNBOUNDED] * formulation.parameter.numel())
+    return Nlp(
+        x=formulation.x,
+        p=formulation.parameter,
+        f=formulation.objective,
+        g=formulation.constraints,
+        lbx=formulation.lbx,
+        ubx=formulation.ubx,
+        lbg=formulation.lbg,
+        ubg=formulation.ubg,
+        x0=warm_start(formulation, space.normalized(space.initial)),
+        p0=p0,
+        variable_names=formulation.variable_names,
+        constraint_names=formulation.constraint_names,
+        solver=settings.solver,
+        solver_options=settings.solver_options,
+    )
+
+
+# --- the map from NLP variables to design paths -------------------------------------------------
+
+
+def design_map(prepared: optimize.Prepared, nlp: Nlp) -> dict[str, Any]:
+    """The sidecar document: how NLP variables map to the problem file's design paths."""
+    space, formulation = prepared.space, prepared.formulation
+    entries, paths, index = [], [], 0
+    for variable in space.variables:
+        indices = []
+        for k, parameter in enumerate(variable.parameters):
+            match = DESIGN_PATH.match(parameter)
+            entries.append(
+                {
+                    "index": index,
+                    "name": nlp.variable_names[index],
+                    "path": variable.path,
+                    "component": match["part"] if match else None,
+                    "lower": variable.lower[k] * variable.to_file,
+                    "upper": variable.upper[k] * variable.to_file,
+                    "initial": variable.initial[k] * variable.to_file,
+                    "to_file": variable.to_file,
+                }
+            )
+            indices.append(index)
+            index += 1
+        paths.append({"path": variable.path, "indices": indices, "scalar": variable.scalar})
+    settings, scaling = prepared.settings, formulation.scaling
+    return {
+        "format": MAP_FORMAT,
+        "version": 1,
+        "problem": prepared.problem.name,
+        "source": Path(prepared.problem.source).name if prepared.problem.source else "",
+        "variant": prepared.system.variant.name,
+        "powertrain": prepared.problem.powertrain,
+        "nlp": {
+            "variables": nlp.size[0],
+            "constraints": nlp.size[1],
+            "equalities": formulation.equality_count,
+            "parameters": nlp.p.numel(),
+            "objective": "w1 F1 / F1_0 + w2 F2 / F2_0 (minimized)",
+            "weights": {"w1": settings.decoupling_weight, "w2": settings.response_weight},
+            "F1_0": scaling.decoupling,
+            "F2_0_m": scaling.response if prepared.response is not None else None,
+            "tracked_directions": list(formulation.tracking.directions),
+        },
+        "design": {
+            "formula": "value = lower + x[index] * (upper - lower), in the problem file's units",
+            "clip": "x[index] is clipped to [0, 1] first, as mountopt solve does",
+            "si": "SI value = value / to_file",
+            "nl_columns": "a .nl solution lists the variables in the order of <stem>.col, not "
+            "in the NLP order: pair its values with those names (match on 'name')",
+            "variables": entries,
+            "paths": paths,
+        },
+        "variables": list(nlp.variable_names),
+        "constraints": list(nlp.constraint_names),
+        "to_problem_file": "mountopt.export.design_from_solution(map, x) gives {path: value}; "
+        "mountopt.schema.write_design_values(text, values, header) writes it into the problem "
+        "file, which mountopt modes and mountopt solve then accept",
+    }
+
+
+def _load_map(sidecar: Mapping[str, Any] | str | Path) -> Mapping[str, Any]:
+    if isinstance(sidecar, Mapping):
+        document = sidecar
+    else:
+        document = json.loads(Path(sidecar).read_text(encoding="utf-8"))
+    if document.get("format") != MAP_FORMAT:
+        raise ValueError(f"not a {MAP_FORMAT} document")
+    return document
+
+
+def _nlp_vector(document: Mapping[str, Any], x: Sequence[float] | Mapping[str, float]) -> list:
+    names = document["variables"]
+    if isinstance(x, Mapping):
+        missing = [e["name"] for e in document["design"]["variables"] if e["name"] not in x]
+        if missing:
+            raise ValueError(f"the solution has no value for {', '.join(missing)}")
+        return [x.get(name, math.nan) for name in names]
+    values = [float(v) for v in np.asarray(x, float).ravel()]
+    if len(values) != len(names):
+        raise ValueError(f"expected {len(names)} values (the NLP's variables), got {len(values)}")
+    return values
+
+
+def design_from_solution(
+    sidecar: Mapping[str, Any] | str | Path, x: Sequence[float] | Mapping[str, float]
+) -> dict[str, float | list[float]]:
+    """The design of an NLP solution, in the problem file's units, by path.
+
+    `sidecar` is the `<stem>.map.json` document or its path. `x` is the whole NLP vector in the
+    NLP's order (CasADi's, `<stem>_casadi.json`'s), or values by variable name, e.g. a `.nl`
+    solution paired with the names of `<stem>.col`. Each normalized design value is clipped to
+    [0, 1], as `mountopt solve` does. The result goes to `schema.write_design_values`.
+    """
+    document = _load_map(sidecar)
+    vector = _nlp_vector(document, x)
+    entries = document["design"]["variables"]
+    result: dict[str, float | list[float]] = {}
+    for group in document["design"]["paths"]:
+        chunk = []
+        for index in group["indices"]:
+            entry = entries[index]
+            normalized = min(max(vector[entry["index"]], 0.0), 1.0)
+            chunk.append(entry["lower"] + normalized * (entry["upper"] - entry["lower"]))
+        result[group["path"]] = chunk[0] if group["scalar"] else chunk
+    return result
+
+
+# --- AMPL .nl through Pyomo ---------------------------------------------------------------------
+
+
+def pyomo_operations() -> dict[int, Any]:
+    """CasADi opcode -> Pyomo operation, for every operation the `.nl` export supports."""
+    import pyomo.environ as pyo
+
+    return {
+        **instructions.ARITHMETIC,
+        ca.OP_SQ: lambda a: a**2,  # one pow node instead of a duplicated subtree
+        ca.OP_SQRT: pyo.sqrt,
+        ca.OP_EXP: pyo.exp,
+        ca.OP_LOG: pyo.log,
+        ca.OP_SIN: pyo.sin,
+        ca.OP_COS: pyo.cos,
+        ca.OP_TAN: pyo.tan,
+        ca.OP_ASIN: pyo.asin,
+        ca.OP_ACOS: pyo.acos,
+        ca.OP_ATAN: pyo.atan,
+        ca.OP_SINH: pyo.sinh,
+        ca.OP_COSH: pyo.cosh,
+        ca.OP_TANH: pyo.tanh,
+        ca.OP_FABS: abs,
+    }
+
+
+def _bound(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def pyomo_model(nlp: Nlp):
+    """A Pyomo ConcreteModel of the NLP: `x[k]`, `g[i]` in the NLP's order, `objective`.
+
+    The parameter `p` takes its value `p0` as a constant.
+    """
+    import pyomo.environ as pyo
+
+    n_x, n_g = nlp.size
+    model = pyo.ConcreteModel(name="mountopt")
+    model.x = pyo.Var(range(n_x), dense=True)
+    for k in range(n_x):
+        model.x[k].setlb(_bound(nlp.lbx[k]))
+        model.x[k].setub(_bound(nlp.ubx[k]))
+        # The warm start may lie outside the band (IPOPT pushes it in): keep it exactly.
+        model.x[k].set_value(float(nlp.x0[k]), skip_validation=True)
+    try:
+        f, g = instructions.walk(
+            nlp.function(walkable=True),
+            [list(model.x.values()), [float(v) for v in nlp.p0]],
+            pyomo_operations(),
+        )
+    except instructions.UnsupportedOperation as error:
+        supported = ", ".join(sorted(instructions.OPERATION_NAMES[k] for k in pyomo_operations()))
+        raise instructions.UnsupportedOperation(
+            f"{error}: the .nl export supports {supported}"
+        ) from None
+    model.objective = pyo.Objective(expr=f[0], sense=pyo.minimize)
+    model.g = pyo.Constraint(range(n_g), rule=lambda _, i: _relation(nlp, g[i], i))
+    return model
+
+
+def _relation(nlp: Nlp, body: Any, i: int):
+    lower, upper = _bound(nlp.lbg[i]), _bound(nlp.ubg[i])
+    if lower is None and upper is None:
+        raise ValueError(f"constraint {nlp.constraint_names[i]} has no finite bound")
+    if lower is not None and lower == upper:
+        return body == lower
+    return (lower, body, upper)
+
+
+@dataclass(frozen=True)
+class NlFiles:
+    nl: str
+    columns: tuple[int, ...]  # the NLP index of each .nl variable
+    rows: tuple[int, ...]  # the NLP index of each .nl constraint
+
+
+def nl_files(nlp: Nlp) -> NlFiles:
+    """The `.nl` text and its variable and constraint order, from Pyomo's NL writer.
+
+    No presolve (it would eliminate variables) and no scaling, so that the file holds the NLP's
+    own variables and constraints; the writer still reorders them, and reports how.
+    """
+    from pyomo.repn.plugins.nl_writer import NLWriter
+
+    model = pyomo_model(nlp)
+    stream = io.StringIO()
+    variables = list(model.x.values())
+    info = NLWriter().write(
+        model,
+        stream,
+        symbolic_solver_labels=False,
+        linear_presolve=False,
+        scale_model=False,
+        skip_trivial_constraints=False,
+        export_nonlinear_variables=variables,
+        column_order=variables,
+        row_order=list(model.g.values()),
+    )
+    columns = tuple(v.index() for v in info.variables)
+    rows = tuple(c.index() for c in info.constraints)
+    n_x, n_g = nlp.size
+    if sorted(columns) != list(range(n_x)) or sorted(rows) != list(range(n_g)):
+        raise RuntimeError(
+            f"Pyomo's NL writer wrote {len(columns)} of {n_x} variables and {len(rows)} of "
+            f"{n_g} constraints"
+        )
+    return NlFiles(stream.getvalue(), columns, rows)
+
+
+def _lines(names: Sequence[str]) -> str:
+    return "".join(f"{name}\n" for name in names)
+
+
+def write_nl(nlp: Nlp, folder: Path, stem: str) -> list[Path]:
+    """`<stem>.nl`, `<stem>.col` (variable names) and `<stem>.row` (constraint names, then the
+    objective's), in the order of the `.nl` file."""
+    files = nl_files(nlp)
+    columns = [nlp.variable_names[k] for k in files.columns]
+    rows = [nlp.constraint_names[i] for i in files.rows] + [OBJECTIVE_NAME]
+    return [
+        report.write_atomic(folder / f"{stem}.nl", files.nl),
+        report.write_atomic(folder / f"{stem}.col", _lines(columns)),
+        report.write_atomic(folder / f"{stem}.row", _lines(rows)),
+    ]
+
+
+# --- CasADi Function files ----------------------------------------------------------------------
+
+
+def _json_numbers(values: np.ndarray) -> list[float | None]:
+    """Finite numbers as they are; an infinite bound as null (JSON has no infinity)."""
+    return [float(v) if np.isfinite(v) else None for v in values]
+
+
+def casadi_document(nlp: Nlp, stem: str, solver_saved: bool, solver_note: str) -> dict:
+    plugin, options = solvers.resolve(nlp.solver, nlp.solver_options)
+    n_x, n_g = nlp.size
+    return {
+        "format": "mountopt-export-casadi",
+        "version": 1,
+        "casadi": ca.__version__,
+        "functions": {
+            "nlp": f"{stem}_nlp.casadi",
+            "solver": f"{stem}_solver.casadi" if solver_saved else None,
+        },
+        "solver": {"name": nlp.solver, "plugin": plugin, "options": options, "note": solver_note},
+        "usage": "nlp = casadi.Function.load(functions.nlp): nlp(x, p) -> (f, g); "
+        "solver = casadi.Function.load(functions.solver): solver(x0=x0, p=p, lbx=lbx, ubx=ubx, "
+        "lbg=lbg, ubg=ubg). null in a bound means none (-inf or +inf).",
+        "n_x": n_x,
+        "n_g": n_g,
+        "n_p": nlp.p.numel(),
+        "x0": _json_numbers(nlp.x0),
+        "p": _json_numbers(nlp.p0),
+        "lbx": _json_numbers(nlp.lbx),
+        "ubx": _json_numbers(nlp.ubx),
+        "lbg": _json_numbers(nlp.lbg),
+        "ubg": _json_numbers(nlp.ubg),
+        "variable_names": list(nlp.variable_names),
+        "constraint_names": list(nlp.constraint_names),
+    }
+
+
+def _saved(function: ca.Function) -> bytes:
+    """`Function.save` into memory, so that the caller can write the file atomically."""
+    with tempfile.TemporaryDirectory() as scratch:
+        path = Path(scratch) / "function.casadi"
+        function.save(str(path))
+        return path.read_bytes()
+
+
+def write_casadi(nlp: Nlp, folder: Path, stem: str) -> list[Path]:
+    """`<stem>_nlp.casadi`, `<stem>_solver.casadi` (if the plugin serializes) and
+    `<stem>_casadi.json`."""
+    written = [report.write_atomic(folder / f"{stem}_nlp.casadi", _saved(nlp.function()))]
+    problem = {"x": nlp.x, "f": nlp.f, "g": nlp.g, "p": nlp.p}
+    try:
+        solver = _saved(solvers.build(problem, nlp.solver, nlp.solver_options))
+        note = "the nlpsol Function of mountopt solve, with its options"
+    except RuntimeError as error:  # a plugin without serialization support
+        solver, note = None, f"not saved: {str(error).strip().splitlines()[-1]}"
+    if solver is not None:
+        written.append(report.write_atomic(folder / f"{stem}_solver.casadi", solver))
+    document = casadi_document(nlp, stem, solver is not None, note)
+    written.append(report.write_atomic(folder / f"{stem}_casadi.json", report.to_json(document)))
+    return written
+
+
+# --- C code ---------------------------------------------------------------------------------
+
+
+def c_identifier(stem: str) -> str:
+    """A C identifier from a file stem: `my-car.v2` -> `my_car_v2`."""
+    name = re.sub(r"\W", "_", stem, flags=re.ASCII)
+    return name if name and not name[0].isdigit() else f"nlp_{name}"
+
+
+def derivative_functions(nlp: Nlp, prefix: str) -> list[ca.Function]:
+    """Objective, constraints, gradient, constraint Jacobian and Lagrangian Hessian.
+
+    The Hessian `lam_f * d2f/dx2 + sum_i lam_g[i] * d2g_i/dx2` is given with both triangles.
+    """
+    x, p, f, g = nlp.x, nlp.p, nlp.f, nlp.g
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
+    hessian, _ = ca.hessian(lam_f * f + ca.dot(lam_g, g), x)
+    return [
+        ca.Function(f"{prefix}_f", [x, p], [f], ["x", "p"], ["f"]),
+        ca.Function(f"{prefix}_g", [x, p], [g], ["x", "p"], ["g"]),
+        ca.Function(f"{prefix}_grad_f", [x, p], [ca.gradient(f, x)], ["x", "p"], ["grad_f"]),
+        ca.Function(f"{prefix}_jac_g", [x, p], [ca.jacobian(g, x)], ["x", "p"], ["jac_g"]),
+        ca.Function(
+            f"{prefix}_hess_l",
+            [x, p, lam_f, lam_g],
+            [hessian],
+            ["x", "p", "lam_f", "lam_g"],
+            ["hess_l"],
+        ),
+    ]
+
+
+def _c_number(value: float) -> str:
+    if np.isnan(value):
+        return "NAN"
+    if np.isinf(value):
+        return "INFINITY" if value > 0 else "-INFINITY"
+    return repr(float(value))
+
+
+def _c_array(kind: str, name: str, size: str, items: Sequence[str]) -> str:
+    body = ",\n".join(f"  {item}" for item in items)
+    return f"static const {kind} {name}[{size}] = {{\n{body}\n}};\n"
+
+
+def _c_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def data_header(nlp: Nlp, stem: str) -> str:
+    """`<stem>_data.h`: sizes, bounds (+-INFINITY for none), the initial point and names."""
+    prefix = c_identifier(stem)
+    upper = prefix.upper()
+    n_x, n_g = nlp.size
+    parts = [
+        f"/* The mountopt NLP {prefix}: min f(x, p) s.t. lbg <= g(x, p) <= ubg, "
+        "lbx <= x <= ubx,\n   started from x0. The functions are in the generated "
+        f"{stem}.h. */\n",
+        f"#ifndef {upper}_DATA_H\n#define {upper}_DATA_H\n\n#include <math.h>\n",
+        f"#define {upper}_N_X {n_x}\n#define {upper}_N_G {n_g}\n#define {upper}_N_P "
+        f"{nlp.p.numel()}\n",
+    ]
+    for name, values, size in [
+        ("lbx", nlp.lbx, "N_X"),
+        ("ubx", nlp.ubx, "N_X"),
+        ("x0", nlp.x0, "N_X"),
+        ("lbg", nlp.lbg, "N_G"),
+        ("ubg", nlp.ubg, "N_G"),
+        ("p0", nlp.p0, "N_P"),
+    ]:
+        if len(values):  # C has no arrays of size 0
+            parts.append(
+                _c_array(
+                    "double", f"{prefix}_{name}", f"{upper}_{size}", list(map(_c_number, values))
+                )
+            )
+    parts.append(
+        _c_array(
+            "char *const",
+            f"{prefix}_x_names",
+            f"{upper}_N_X",
+            list(map(_c_string, nlp.variable_names)),
+        )
+    )
+    parts.append(
+        _c_array(
+            "char *const",
+            f"{prefix}_g_names",
+            f"{upper}_N_G",
+            list(map(_c_string, nlp.constraint_names)),
+        )
+    )
+    parts.append(f"#endif /* {upper}_DATA_H */\n")
+    return "\n".join(parts)
+
+
+def c_sources(nlp: Nlp, stem: str) -> dict[str, str]:
+    """The generated C source and header, and the data header, by file name."""
+    prefix = c_identifier(stem)
+    # Work values in the caller's `w` rather than in local variables: small stack frames, and
+    # GCC -O2 compiles the 40 000-statement Hessian in seconds instead of minutes (its PRE pass
+    # is slow on that many locals).
+    generator = ca.CodeGenerator(f"{stem}.c", {"with_header": True, "avoid_stack": True})
+    for function in derivative_functions(nlp, prefix):
+        generator.add(function)
+    with tempfile.TemporaryDirectory() as scratch:
+        generator.generate(f"{scratch}/")
+        sources = {
+            name: (Path(scratch) / name).read_text(encoding="utf-8")
+            for name in (f"{stem}.c", f"{stem}.h")
+        }
+    sources[f"{stem}_data.h"] = data_header(nlp, stem)
+    return sources
+
+
+def write_c(nlp: Nlp, folder: Path, stem: str) -> list[Path]:
+    return [report.write_atomic(folder / name, text) for name, text in c_sources(nlp, stem).items()]
+
+
+# --- all of it ------------------------------------------------------------------------------
+
+WRITERS = {"nl": write_nl, "casadi": write_casadi, "c": write_c}
+
+
+def export_problem(
+    problem: Problem, formats: tuple[str, ...], folder: Path, stem: str
+) -> list[Path]:
+    """Writes the NLP of `mountopt solve` in each format, plus `<stem>.map.json`.
+
+    Returns the paths written, in order. Unknown formats are a ValueError.
+    """
+    unknown = [f for f in formats if f not in WRITERS]
+    if unknown:
+        raise ValueError(f"unknown export format(s) {unknown}; known: {', '.join(FORMATS)}")
+    prepared = optimize.prepare(problem)
+    nlp = prepared_nlp(prepared)
+    folder = Path(folder)
+    written = []
+    for name in dict.fromkeys(formats):
+        written += WRITERS[name](nlp, folder, stem)
+    sidecar = report.to_json(design_map(prepared, nlp))
+    written.append(report.write_atomic(folder / f"{stem}.map.json", sidecar))
+    return written
