@@ -42,8 +42,8 @@ bench: install
 	$(BIN)/python benchmarks/bench.py
 
 lint: install
-	$(BIN)/ruff check mountopt tests
-	$(BIN)/ruff format --check mountopt tests
+	$(BIN)/ruff check mountopt tests benchmarks
+	$(BIN)/ruff format --check mountopt tests benchmarks
 
 clean:
 	rm -rf $(VENV) build *.egg-info

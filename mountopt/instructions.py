@@ -100,11 +100,14 @@ def walk(
 CHUNK = 2048  # designs per pass: the working arrays stay in cache
 
 
-def batch_evaluate(function: ca.Function, batch: np.ndarray) -> list[np.ndarray]:
+def batch_evaluate(
+    function: ca.Function, batch: np.ndarray, program: list[Instruction] | None = None
+) -> list[np.ndarray]:
     """A one-input SX Function on N input vectors at once (rows of `batch`).
 
     Each instruction runs on numpy arrays of up to CHUNK designs. Returns each output as an
-    (N, rows, columns) dense array.
+    (N, rows, columns) dense array. `program` is `instructions(function)`, for a caller that
+    evaluates many batches (reading it from CasADi costs milliseconds).
     """
     batch = np.atleast_2d(np.asarray(batch, float))
     count = batch.shape[0]
@@ -116,7 +119,7 @@ def batch_evaluate(function: ca.Function, batch: np.ndarray) -> list[np.ndarray]
         rows, cols = sparsity.get_triplet()
         positions.append(np.array(rows, int) * sparsity.size2() + np.array(cols, int))
         results.append(np.zeros((count, sparsity.size1() * sparsity.size2())))
-    program = instructions(function)
+    program = program or instructions(function)
     for start in range(0, count, CHUNK):
         stop = min(start + CHUNK, count)
         columns = list(np.ascontiguousarray(batch[start:stop].T))

@@ -11,10 +11,11 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from .instructions import batch_evaluate
+from .instructions import batch_evaluate, instructions
 from .model import System
 
 ZERO_MODE_TOLERANCE = 1e-9  # of the largest eigenvalue: below it a mode counts as rigid
@@ -169,10 +170,15 @@ def batch_matrices(system: System, parameters: np.ndarray) -> tuple[np.ndarray, 
     Only the parameters that vary across the batch stay symbolic; CasADi folds the rest into
     constants, which about halves the work for a typical design study.
     """
-    varying = np.flatnonzero(np.any(parameters != parameters[:1], axis=0))
-    function = system.reduced(tuple(int(i) for i in varying), parameters[0])
+    varying, function = _reduced(system, parameters)
     mass, stiffness = batch_evaluate(function, parameters[:, varying])
     return mass, stiffness
+
+
+def _reduced(system: System, parameters: np.ndarray) -> tuple[np.ndarray, ca.Function]:
+    """The parameters that vary across the batch, and M, K as a function of them alone."""
+    varying = np.flatnonzero(np.any(parameters != parameters[:1], axis=0))
+    return varying, system.reduced(tuple(int(i) for i in varying), parameters[0])
 
 
 def _standard_form(mass: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -192,22 +198,35 @@ def _batch_chunk(mass: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, n
     return np.sqrt(np.clip(eigenvalues, 0.0, None)) / (2 * np.pi), energy
 
 
+BATCH_CHUNK = 4096  # designs per task
+
+
 def batch_analysis(system: System, parameters: np.ndarray, threads: int = 2) -> BatchModes:
     """Modal analyses of N parameter vectors with stacked `numpy.linalg.eigh`.
 
-    `K phi = w^2 M phi` becomes the standard `(L^-1 K L^-T) y = w^2 y` with `M = L L'`. Numpy
-    releases the GIL in its linear algebra, so chunks run on `threads` threads.
+    `K phi = w^2 M phi` becomes the standard `(L^-1 K L^-T) y = w^2 y` with `M = L L'`. Each
+    chunk of designs goes through the whole pipeline (its M and K, eigh, energy) while its
+    arrays are still in cache, and numpy releases the GIL in its linear algebra, so chunks
+    run on `threads` threads: about twice the throughput of whole-batch stages.
     """
-    mass, stiffness = batch_matrices(system, np.atleast_2d(parameters))
-    chunks = max(1, min(threads, len(mass) // 1000))
-    if chunks == 1:
-        frequencies, energy = _batch_chunk(mass, stiffness)
+    parameters = np.atleast_2d(np.asarray(parameters, float))
+    varying, function = _reduced(system, parameters)
+    program = instructions(function)
+    count, n = len(parameters), system.size
+    frequencies, energy = np.empty((count, n)), np.empty((count, n, n))
+
+    def analyse_chunk(start: int) -> None:
+        chunk = slice(start, min(start + BATCH_CHUNK, count))
+        mass, stiffness = batch_evaluate(function, parameters[chunk][:, varying], program)
+        frequencies[chunk], energy[chunk] = _batch_chunk(mass, stiffness)
+
+    starts = range(0, count, BATCH_CHUNK)
+    if threads <= 1 or len(starts) == 1:
+        for start in starts:
+            analyse_chunk(start)
     else:
-        pieces = zip(np.array_split(mass, chunks), np.array_split(stiffness, chunks), strict=True)
-        with ThreadPoolExecutor(chunks) as pool:
-            results = list(pool.map(lambda pair: _batch_chunk(*pair), pieces))
-        frequencies = np.concatenate([r[0] for r in results])
-        energy = np.concatenate([r[1] for r in results])
+        with ThreadPoolExecutor(min(threads, len(starts))) as pool:
+            list(pool.map(analyse_chunk, starts))
     return BatchModes(system.dof_labels, frequencies, energy)
 
 

@@ -1,7 +1,8 @@
 """Figures, written atomically as PNG. Matplotlib runs headless (Agg).
 
-pyplot is imported on the first figure, not with the module: it costs about half a second,
-which every CLI start-up would otherwise pay.
+Figures are made with `matplotlib.figure.Figure`, without pyplot (no global state, and a
+shorter import), and matplotlib loads on the first figure, not with the module: every CLI
+start-up would otherwise pay for it.
 """
 
 from __future__ import annotations
@@ -16,19 +17,20 @@ from .report import write_atomic
 
 
 @cache
-def _pyplot():
-    import matplotlib
+def _figure_class():
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot
+    return Figure
 
-    return matplotlib.pyplot
+
+def _subplots(*grid, figsize, squeeze=True):
+    figure = _figure_class()(figsize=figsize)
+    return figure, figure.subplots(*grid, squeeze=squeeze)
 
 
 def save(figure, path: str | Path) -> Path:
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=120, bbox_inches="tight", metadata={"Software": None})
-    _pyplot().close(figure)
     return write_atomic(path, buffer.getvalue())
 
 
@@ -36,7 +38,7 @@ def decoupling_chart(
     title: str, directions: list[str], series: dict[str, list[float | None]], path: str | Path
 ) -> Path:
     """Grouped bars of decoupling rates (%) per mode direction, like the paper's Fig. 9."""
-    figure, axes = _pyplot().subplots(figsize=(10, 4.8))
+    figure, axes = _subplots(figsize=(10, 4.8))
     width = 0.8 / max(len(series), 1)
     positions = np.arange(len(directions))
     styles = [{"color": c} for c in ("#9bb7d4", "#1f4e79", "#e8b38a", "#a0522d")]
@@ -65,7 +67,7 @@ def pareto_chart(
     title: str, f1: list[float], f2_mm: list[float], optimal: list[bool], path: str | Path
 ) -> Path:
     """The F1-F2 trade-off: decoupling objective against body response."""
-    figure, axes = _pyplot().subplots(figsize=(7, 4.5))
+    figure, axes = _subplots(figsize=(7, 4.5))
     good = np.array(optimal, bool)
     f1_values, f2_values = np.array(f1, float), 1000 * np.array(f2_mm, float)  # in µm
     axes.plot(f1_values[good], f2_values[good], "o-", color="#1f4e79", label="verified optimal")
@@ -90,7 +92,7 @@ def pareto_chart(
 
 def _grid(count: int, columns: int, size: tuple[float, float]):
     rows = -(-count // columns)
-    figure, axes = _pyplot().subplots(rows, columns, figsize=size, squeeze=False)
+    figure, axes = _subplots(rows, columns, figsize=size, squeeze=False)
     for extra in axes.flat[count:]:
         extra.set_visible(False)
     return figure, list(axes.flat)

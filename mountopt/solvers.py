@@ -116,11 +116,13 @@ def build(nlp: dict, name: str, options: dict | None = None) -> ca.Function:
 
 
 _INFEASIBLE = ("infeasible", "restoration_failed")
-_EVALUATION_KEYS = (
+_EVALUATION_KEYS = (  # ipopt counts f and g apart; sqpmethod counts them together (fg)
     "n_call_nlp_f",
     "n_call_nlp_g",
+    "n_call_nlp_fg",
     "n_call_nlp_grad_f",
     "n_call_nlp_jac_g",
+    "n_call_nlp_jac_fg",
     "n_call_nlp_hess_l",
 )
 

@@ -1,0 +1,203 @@
+"""mountopt against the tools an engineer would otherwise use: `make bench`.
+
+Writes results/bench.json (every raw number) and results/bench.md (the tables, the machine,
+the versions and each target met or missed). `--quick` runs small budgets, only to show that
+everything works; `--out DIR` writes elsewhere.
+
+The benchmark process runs with OPENBLAS_NUM_THREADS=1 unless the caller set it: on this
+2-core machine OpenBLAS threads make SciPy's SLSQP several times slower on these tiny
+matrices, and the comparison should favour no one. The console-script timings use the
+caller's own environment.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import report_md  # no numpy: it must load after the BLAS thread count is set
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGET_SLSQP_RATIO = 50.0
+TARGET_DE_RATIO = 1000.0
+TARGET_BATCH_PER_S = 50_000.0
+TARGET_SOLVE_PROCESS_S = 2.0
+SAME_OBJECTIVE = 1e-6  # F1 "at least as good" within this
+
+
+def _log(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def arguments(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="small budgets, a few seconds")
+    parser.add_argument(
+        "--out", type=Path, default=ROOT / "results", help="folder for bench.json and bench.md"
+    )
+    return parser.parse_args(argv)
+
+
+def _as_good(method: dict[str, Any], reference: dict[str, Any]) -> bool:
+    """F1 at least as good as the reference's, and the method's design feasible."""
+    return method["F1"] <= reference["F1"] + SAME_OBJECTIVE and method["max_violation"] <= 1e-6
+
+
+def _milliseconds(seconds: float) -> str:
+    value = 1e3 * seconds
+    return f"{value:,.0f}" if value >= 10 else f"{value:.2g}"
+
+
+def _ratio_target(
+    methods: dict[str, Any], baseline: str, label: str, threshold: float
+) -> dict[str, Any]:
+    ipopt, other = methods["mountopt_ipopt"], methods[baseline]
+    ratio = other["ratio_to_ipopt"]
+    good = _as_good(ipopt, other)
+    per_evaluation = other["time"]["median"] / other["evaluations"]
+    # The model-evaluation cost at which the baseline's evaluations alone would take
+    # `threshold` times mountopt's time (an external FE or MBS run costs far more than ours).
+    break_even = threshold * ipopt["time"]["median"] / other["evaluations"]
+    return {
+        "name": f"ipopt_vs_{baseline}",
+        "target": f"mountopt IPOPT (build + solve) >= {threshold:g}x faster than {label}, "
+        "objective at least as good",
+        "measured": f"{report_md.ratio(ratio)}x ({1000 * ipopt['time']['median']:.0f} ms vs "
+        f"{other['time']['median']:.3g} s); F1 {ipopt['F1']:.6f} vs {other['F1']:.6f}",
+        "value": ratio,
+        "objective_as_good": good,
+        "baseline_s_per_evaluation": per_evaluation,
+        "break_even_s_per_evaluation": break_even,
+        "ratio_to_solve_alone": other["ratio_to_ipopt_solve"],
+        "note": f"solve alone (solver built): {report_md.ratio(other['ratio_to_ipopt_solve'])}x; "
+        f"{other['evaluations']:,} model evaluations at {1e6 * per_evaluation:.0f} us each, "
+        f"overheads included; {threshold:g}x would hold from {_milliseconds(break_even)} ms "
+        "per evaluation",
+        "met": bool(ratio >= threshold and good),
+    }
+
+
+def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
+    methods = document["same_problem"]["methods"]
+    batch_rate = document["batch"]["batch_per_s"]
+    solve = document["startup"]["solve"]
+    solve_s = solve["time"]["median"]
+    solve_ok = all(code == 0 for code in solve["exit_codes"])
+    return [
+        _ratio_target(methods, "slsqp_fd", "SLSQP-FD (NLPQL emulated)", TARGET_SLSQP_RATIO),
+        _ratio_target(methods, "differential_evolution", "differential evolution", TARGET_DE_RATIO),
+        {
+            "name": "batch_throughput",
+            "target": f"batch modal analysis >= {TARGET_BATCH_PER_S:,.0f} 12-DOF designs/s",
+            "measured": f"{batch_rate:,.0f} designs/s",
+            "value": batch_rate,
+            "met": bool(batch_rate >= TARGET_BATCH_PER_S),
+        },
+        {
+            "name": "solve_process",
+            "target": f"`mountopt solve problems/oem.yaml` process < {TARGET_SOLVE_PROCESS_S:g} s",
+            "measured": f"{solve_s:.2f} s" + ("" if solve_ok else " (exit code not 0)"),
+            "value": solve_s,
+            "met": bool(solve_s < TARGET_SOLVE_PROCESS_S and solve_ok),
+        },
+    ]
+
+
+def run(quick: bool, environment: dict[str, str]) -> dict[str, Any]:
+    # Imported here, after the BLAS thread count is set.
+    import sections
+    from common import machine
+
+    budget = sections.QUICK if quick else sections.Budget()
+    start = time.perf_counter()
+    document: dict[str, Any] = {
+        "mode": "quick" if quick else "full",
+        "command": "benchmarks/bench.py" + (" --quick" if quick else ""),
+        "machine": machine(),
+        "budget": budget.__dict__,
+    }
+    steps = (
+        ("same_problem", "1. oem.yaml: mountopt and the baselines", sections.same_problem),
+        ("scaled_vs_unscaled", "scaled against unscaled", None),
+        ("scaling", "2. cost against problem size", sections.scaling),
+        ("batch", "batch modal analysis", sections.batch),
+        ("multi_start", "multi-start", sections.multistart),
+    )
+    load = {"start": os.getloadavg()[0]}
+    for key, title, function in steps:
+        _log(title)
+        document[key] = (
+            sections.scaling_comparison(_log) if function is None else function(budget, _log)
+        )
+        load[key] = os.getloadavg()[0]
+    _log("start-up of the console script")
+    document["startup"] = sections.startup(budget, environment, _log)
+    load["startup"] = os.getloadavg()[0]
+    document["load_average_1min"] = load  # after each section: the machine is shared
+    document["elapsed_s"] = time.perf_counter() - start
+    document["targets"] = evaluate_targets(document)
+    return document
+
+
+def write(document: dict[str, Any], folder: Path) -> list[Path]:
+    from mountopt.report import to_json, write_atomic
+
+    return [
+        write_atomic(folder / "bench.json", to_json(_finite(document))),
+        write_atomic(folder / "bench.md", report_md.render(document)),
+    ]
+
+
+def _finite(value: Any) -> Any:
+    """JSON has no NaN or infinity: those become null; numpy scalars become Python ones."""
+    import numpy as np
+
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        return value if value == value and abs(value) != float("inf") else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value
+
+
+@contextlib.contextmanager
+def solver_chatter_discarded() -> Iterator[None]:
+    """Solvers print banners (qpOASES) on file descriptor 1; the benchmark prints to stderr."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+def main(argv: list[str] | None = None) -> int:
+    options = arguments(argv)
+    environment = dict(os.environ)
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    with solver_chatter_discarded():
+        document = run(options.quick, environment)
+    for path in write(document, options.out):
+        _log(f"wrote {path}")
+    for target in document["targets"]:
+        _log(f"{'met' if target['met'] else 'MISSED'}: {target['target']}: {target['measured']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,324 @@
+"""results/bench.md: the readable side of results/bench.json."""
+
+from __future__ import annotations
+
+from typing import Any
+
+METHOD_LABELS = {
+    "mountopt_ipopt": "mountopt, IPOPT (build + solve)",
+    "mountopt_sqpmethod": "mountopt, sqpmethod BFGS (build + solve)",
+    "slsqp_fd": "SLSQP + forward differences (Isight/NLPQL emulated)",
+    "differential_evolution": "differential evolution",
+    "differential_evolution_vectorized": "differential evolution, vectorized (batch eigh)",
+}
+
+
+def table(header: list[str], rows: list[list[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    return lines + ["| " + " | ".join(row) + " |" for row in rows]
+
+
+def seconds(timing: dict[str, float]) -> str:
+    return f"{timing['median']:.4g} [{timing['minimum']:.4g}, {timing['maximum']:.4g}]"
+
+
+def ratio(value: float) -> str:
+    return f"{value:,.0f}" if value >= 100 else f"{value:.3g}"
+
+
+def milliseconds(value: float) -> str:
+    return f"{1000 * value:.1f}"
+
+
+def header(document: dict[str, Any]) -> list[str]:
+    m = document["machine"]
+    return [
+        "# mountopt benchmarks",
+        "",
+        f"{document['mode']} run of `{document['command']}` on {m['date']}, "
+        f"{document['elapsed_s']:.0f} s in all.",
+        "",
+        f"- machine: {m['cpu']}, {m['cores']} cores, {m['platform']}; "
+        f"OPENBLAS_NUM_THREADS={m['openblas_threads']} in the benchmark process (OpenBLAS's "
+        "own threads make SciPy's SLSQP up to about 4x slower here; the console-script runs "
+        "keep the caller's environment)",
+        f"- versions: python {m['python']}, casadi {m['casadi']}, IPOPT {m['ipopt']} "
+        f"(casadi's), numpy {m['numpy']}, scipy {m['scipy']}",
+        "- times are wall-clock medians of repeated runs, [min, max]; ratios are taken "
+        "between medians measured in this same run. The machine is shared, so expect noise: "
+        "the 1-minute load average went "
+        + " -> ".join(f"{v:.1f}" for v in document["load_average_1min"].values())
+        + " over the sections.",
+        "",
+    ]
+
+
+def targets(document: dict[str, Any]) -> list[str]:
+    rows = [
+        [t["target"], t["measured"], "met" if t["met"] else "**missed**", t.get("note", "")]
+        for t in document["targets"]
+    ]
+    return ["## Targets", "", *table(["target", "measured", "", "note"], rows), ""]
+
+
+def same_problem(section: dict[str, Any]) -> list[str]:
+    rows = []
+    for key, label in METHOD_LABELS.items():
+        r = section["methods"][key]
+        rows.append(
+            [
+                label,
+                f"{r['F1']:.6f}",
+                f"{r['max_violation']:.2g}",
+                seconds(r["time"]),
+                str(r["time"]["runs"]),
+                f"{r['evaluations']:,}",
+                str(r["iterations"]),
+                ratio(r["ratio_to_ipopt"]),
+                ratio(r["ratio_to_ipopt_solve"]),
+            ]
+        )
+    split = []
+    for key in ("mountopt_ipopt", "mountopt_sqpmethod"):
+        r = section["methods"][key]
+        split.append(
+            [
+                METHOD_LABELS[key].split(" (")[0],
+                milliseconds(r["prepare"]["median"]),
+                milliseconds(r["create_solver"]["median"]),
+                milliseconds(r["build"]["median"]),
+                milliseconds(r["solve"]["median"]),
+                milliseconds(r["solver_call"]["median"]),
+                milliseconds(r["time"]["median"]),
+                milliseconds(r["first_run_in_process_s"]),
+                f"{r['nlp']['variables']} x {r['nlp']['constraints']}",
+            ]
+        )
+    de = section["methods"]["differential_evolution"]["budget"]
+    return [
+        f"## 1. The same problem: {section['problem']}, {section['design_variables']} variables "
+        "(section 4.3)",
+        "",
+        f"From the same initial design (F1 = {section['initial_F1']:.6f}), bounds and "
+        "constraints (band 5-15 Hz on the six tracked engine modes, 1 Hz between neighbours in "
+        "the starting order). F1 and the violation (max of band and separation in Hz and of "
+        "bounds as a fraction of range) come from our own numeric re-analysis of each returned "
+        "design.",
+        "",
+        *table(
+            [
+                "method",
+                "F1",
+                "max violation",
+                "time (s)",
+                "runs",
+                "model evaluations",
+                "iterations",
+                "time / IPOPT",
+                "time / IPOPT solve alone",
+            ],
+            rows,
+        ),
+        "",
+        "mountopt's time split (ms, medians); `solve` holds the warm start, the NLP solve and "
+        "the verification, `solver call` the NLP solve alone:",
+        "",
+        *table(
+            [
+                "solver",
+                "prepare",
+                "create_solver",
+                "build",
+                "solve",
+                "solver call",
+                "build + solve",
+                "first run in process",
+                "NLP size",
+            ],
+            split,
+        ),
+        "",
+        "- `time / IPOPT` divides by mountopt IPOPT's build + solve; `solve alone` by its "
+        "solve (warm start, NLP solve, verification) with the solver already built, as in a "
+        "multi-start or a re-solve.",
+        "- mountopt's evaluations are CasADi's counts of f, g, grad f, jac g and Hessian calls "
+        "(sqpmethod: fg and jac fg); "
+        "a baseline's are numeric modal analyses (one per distinct design, which gives the "
+        "objective and every constraint, as one simulation run does in Isight).",
+        "- SLSQP-FD: SciPy SLSQP on x in [0, 1]^18, forward differences with step 0.1 % of "
+        "max(1, |x|) (backward at the upper bound), at most 40 iterations, ftol 1e-6 "
+        "(Isight's NLPQL defaults). Each analysis is M and K from the CasADi model reduced to "
+        "the design parameters, `scipy.linalg.eigh` and mountopt's mode assignment: as cheap "
+        "as we could make it. A baseline's time starts from a prepared system (untimed) and "
+        "includes building that reduced function.",
+        f"- Differential evolution: SciPy, seed {de['seed']}, {de['max_generations']} "
+        f"generations at most, popsize {de['popsize']} ({de['members']} members), constraints "
+        "as a NonlinearConstraint, no polishing. The vectorized run analyses each generation "
+        "with `modal.batch_analysis` and needs SciPy's deferred updating; the scalar one uses "
+        "the default immediate updating, so the two do not search alike.",
+        "",
+    ]
+
+
+def scaling_comparison(rows: dict[str, Any]) -> list[str]:
+    body = [
+        [
+            name.replace("_", ", "),
+            str(r["iterations"]),
+            r["status"],
+            f"{r['F1']:.6f}",
+            f"{r['max_violation']:.2g}",
+            milliseconds(r["solve_s"]),
+        ]
+        for name, r in rows.items()
+    ]
+    return [
+        "### Scaled against unscaled formulation (oem.yaml)",
+        "",
+        "Unscaled: the same NLP in SI units, with identity DOF scaling (the shape variables "
+        "are the mass-normalized phi) and omega2 = 1 (the residuals are K phi - w^2 M phi in "
+        "N/m); the frequencies stay in Hz. Built with `formulate` from a changed `Scaling`, no "
+        "library change.",
+        "",
+        *table(
+            ["solver, formulation", "iterations", "status", "F1", "max violation", "solve (ms)"],
+            body,
+        ),
+        "",
+    ]
+
+
+def scaling(rows: list[dict[str, Any]]) -> list[str]:
+    body = []
+    for r in rows:
+        ipopt, slsqp = r["mountopt_ipopt"], r["slsqp_fd"]
+        body.append(
+            [
+                str(r["dof"]),
+                str(r["mounts"]),
+                str(r["design_variables"]),
+                f"{ipopt['nlp']['variables']} x {ipopt['nlp']['constraints']}",
+                milliseconds(ipopt["build"]["median"]),
+                milliseconds(ipopt["solve"]["median"]),
+                str(ipopt["iterations"]),
+                f"{r['initial_F1']:.4f} -> {ipopt['F1']:.4f}",
+                ipopt["status"],
+                milliseconds(slsqp["time"]["median"]),
+                f"{slsqp['evaluations']:,}",
+                str(slsqp["iterations"]),
+                f"{slsqp['F1']:.4f}",
+                f"{slsqp['max_violation']:.2g}",
+                ratio(slsqp["time"]["median"] / ipopt["time"]["median"]),
+            ]
+        )
+    return [
+        "## 2. Cost against problem size",
+        "",
+        "Seeded random systems from `mountopt.synthetic` (engine on ground: 6 DOF; engine and "
+        "car body: 12; engine, subframe and car body: 18), randomly oriented elements. Design: "
+        "every engine mount's position (+-10 mm) and stiffness (+-30 %); band [0.5 f_min, "
+        "2 f_max] of the start, separation 1 Hz or half the start's smallest gap.",
+        "",
+        *table(
+            [
+                "DOF",
+                "mounts",
+                "variables",
+                "NLP size",
+                "IPOPT build (ms)",
+                "IPOPT solve (ms)",
+                "IPOPT iter",
+                "IPOPT F1",
+                "status",
+                "SLSQP-FD (ms)",
+                "SLSQP evals",
+                "SLSQP iter",
+                "SLSQP F1",
+                "SLSQP violation",
+                "SLSQP / IPOPT",
+            ],
+            body,
+        ),
+        "",
+    ]
+
+
+def throughput(batch: dict[str, Any], multi: dict[str, Any]) -> list[str]:
+    rows = [
+        [
+            "`modal.batch_analysis` (stacked numpy eigh, energy distribution)",
+            f"{batch['designs']:,}",
+            seconds(batch["batch_analysis"]),
+            f"{batch['batch_per_s']:,.0f}",
+        ],
+        [
+            "the same plus `batch_body_modes`",
+            f"{batch['designs']:,}",
+            seconds(batch["batch_with_body_modes"]),
+            f"{batch['batch_with_body_modes_per_s']:,.0f}",
+        ],
+        [
+            "Python loop: `system.matrices(p)`, `scipy.linalg.eigh`",
+            f"{batch['loop_designs']:,}",
+            seconds(batch["scipy_loop"]),
+            f"{batch['loop_per_s']:,.0f}",
+        ],
+    ]
+    return [
+        "## Batch evaluation (DOE, Monte Carlo)",
+        "",
+        f"{batch['dof']}-DOF oem designs, the {batch['varied_parameters']} engine-mount "
+        "positions and stiffnesses drawn uniformly within their bounds; batch on "
+        f"{batch['threads']} threads. Speed-up {batch['speedup']:.1f}x; the frequencies agree "
+        f"within {batch['max_relative_frequency_difference']:.1e} (relative).",
+        "",
+        *table(["method", "designs", "time (s)", "designs / s"], rows),
+        "",
+        "## Multi-start",
+        "",
+        f"`optimize.multi_start(problem, starts={multi['starts'] - 1}, seed=0)`: "
+        f"{multi['starts']} starts (the initial design and {multi['starts'] - 1} random ones) "
+        f"in {multi['total_s']:.2f} s, {1000 * multi['per_start_s']:.1f} ms per start "
+        f"({multi['solver_s']:.2f} s in the NLP solver, {multi['build_s']:.2f} s building "
+        f"solvers); {multi['optimal_starts']} optimal; best F1 = {multi['best_F1']:.6f} "
+        f"({multi['best_status']}).",
+        "",
+    ]
+
+
+def startup(results: dict[str, Any]) -> list[str]:
+    rows = [
+        [
+            f"`{r['command']}`",
+            seconds(r["time"]),
+            str(r["time"]["runs"]),
+            ", ".join(map(str, sorted(set(r["exit_codes"])))),
+        ]
+        for r in results.values()
+    ]
+    return [
+        "## Start-up: what a user waits for",
+        "",
+        "The console script run as a new process, from the repository root.",
+        "",
+        *table(["command", "wall time (s)", "runs", "exit codes"], rows),
+        "",
+    ]
+
+
+def render(document: dict[str, Any]) -> str:
+    lines = [
+        *header(document),
+        *targets(document),
+        *same_problem(document["same_problem"]),
+        *scaling_comparison(document["scaled_vs_unscaled"]),
+        *scaling(document["scaling"]),
+        *throughput(document["batch"], document["multi_start"]),
+        *startup(document["startup"]),
+        "## Reproduce",
+        "",
+        "`make bench` (or `.venv/bin/python benchmarks/bench.py`); `--quick` runs a small "
+        "version in seconds, `--out DIR` writes bench.json and bench.md elsewhere.",
+        "",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,419 @@
+"""The measurements of `bench.py`, one function per section, each returning plain data."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+from baselines import BaselineRun, evolution, slsqp_fd
+from common import Timing, check, repeat, timed
+
+from mountopt.formulation import formulate, unpack
+from mountopt.modal import batch_analysis, batch_body_modes
+from mountopt.optimize import Prepared, Solution, create_solver, multi_start, prepare, solve
+from mountopt.problem import Problem
+from mountopt.synthetic import decoupling_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+OEM = ROOT / "problems" / "oem.yaml"
+CONSOLE_SCRIPT = Path(sys.executable).parent / "mountopt"
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Repetitions and sizes: the full run, or `--quick` to show that everything works."""
+
+    repeats: int = 9  # mountopt and SLSQP-FD on oem.yaml, interleaved
+    de_generations: int = 300
+    de_population: int = 15  # SciPy's popsize: members = popsize * variables
+    de_scalar_repeats: int = 2
+    de_vector_repeats: int = 3
+    scaling_grid: tuple[tuple[int, int], ...] = tuple(
+        (bodies, mounts) for bodies in (1, 2, 3) for mounts in (3, 4, 6, 8)
+    )
+    scaling_repeats: int = 3
+    batch_designs: int = 100_000
+    loop_designs: int = 3_000
+    batch_repeats: int = 5
+    starts: int = 63
+    startup_repeats: int = 5
+
+
+QUICK = Budget(
+    repeats=2,
+    de_generations=3,
+    de_population=5,
+    de_vector_repeats=1,
+    scaling_grid=((1, 3), (3, 3)),
+    scaling_repeats=1,
+    batch_designs=4_000,
+    loop_designs=200,
+    batch_repeats=1,
+    starts=3,
+    startup_repeats=1,
+)
+
+
+# --- mountopt on one problem --------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MountoptRun:
+    prepare_s: float
+    create_s: float
+    solve_s: float  # warm start, the NLP solve and the verification
+    prepared: Prepared
+    solution: Solution
+    evaluations: int  # every n_call_nlp_* count of the solver's statistics
+
+    @property
+    def build_s(self) -> float:
+        return self.prepare_s + self.create_s
+
+    @property
+    def total_s(self) -> float:
+        return self.build_s + self.solve_s
+
+
+def run_mountopt(problem: Problem, solver: str) -> MountoptRun:
+    """From the Problem to a verified Solution: prepare, create_solver, solve; each timed."""
+    prepare_s, prepared = timed(lambda: prepare(problem, solver))
+    create_s, function = timed(lambda: create_solver(prepared))
+    solve_s, solution = timed(lambda: solve(prepared, solver=function))
+    return MountoptRun(prepare_s, create_s, solve_s, prepared, solution, nlp_evaluations(function))
+
+
+def nlp_evaluations(function: Any) -> int:
+    """Calls of the NLP's functions (f, g, their derivatives, the Hessian) in the last solve.
+
+    Read from the statistics directly: `Solution.evaluations` sums IPOPT's counter names,
+    and sqpmethod counts under others (n_call_nlp_fg, n_call_nlp_jac_fg).
+    """
+    stats = function.stats()
+    return sum(int(v or 0) for k, v in stats.items() if k.startswith("n_call_nlp_"))
+
+
+def solution_design(prepared: Prepared, solution: Solution) -> np.ndarray:
+    """The normalized design the solver returned (not clipped), or the initial one."""
+    if solution.x is None:
+        return prepared.space.normalized(prepared.space.initial)
+    return unpack(prepared.formulation, solution.x)[0]
+
+
+def mountopt_summary(runs: list[MountoptRun]) -> dict[str, Any]:
+    last = runs[-1]
+    solution = last.solution
+    return {
+        "time": Timing.of([r.total_s for r in runs]).as_dict(),
+        "build": Timing.of([r.build_s for r in runs]).as_dict(),
+        "prepare": Timing.of([r.prepare_s for r in runs]).as_dict(),
+        "create_solver": Timing.of([r.create_s for r in runs]).as_dict(),
+        "solve": Timing.of([r.solve_s for r in runs]).as_dict(),
+        "solver_call": Timing.of([r.solution.wall_s for r in runs]).as_dict(),
+        "iterations": solution.iterations,
+        "evaluations": last.evaluations,
+        "solution_evaluations": solution.evaluations,
+        "status": solution.status,
+        "return_status": solution.return_status,
+        "nlp": {
+            "variables": int(last.prepared.formulation.x.numel()),
+            "constraints": int(last.prepared.formulation.constraints.numel()),
+        },
+        **check(last.prepared, solution_design(last.prepared, solution)),
+    }
+
+
+def time_baseline(
+    problem: Problem, method: Callable[[Prepared], BaselineRun], repeats: int
+) -> tuple[Timing, list[BaselineRun]]:
+    """A baseline's runs, each from a freshly prepared system (untimed: mountopt's `prepare`
+    builds more than a baseline needs). Its own set-up, the reduced M, K function, is timed."""
+    times, runs = [], []
+    for _ in range(repeats):
+        prepared = prepare(problem)
+        elapsed, run = timed(lambda p=prepared: method(p))
+        times.append(elapsed)
+        runs.append(run)
+    return Timing.of(times), runs
+
+
+def baseline_summary(prepared: Prepared, timing: Timing, runs: list[BaselineRun]) -> dict:
+    last = runs[-1]
+    return {
+        "time": timing.as_dict(),
+        "evaluations": last.evaluations,
+        "iterations": last.iterations,
+        "status": "success" if last.success else "stopped",
+        "return_status": last.message,
+        **check(prepared, last.design),
+    }
+
+
+def same_problem(budget: Budget, log: Callable[[str], None]) -> dict[str, Any]:
+    """oem.yaml: mountopt (IPOPT, sqpmethod) and the emulated workflows, interleaved."""
+    from mountopt.schema import load_problem
+
+    problem = load_problem(OEM)
+    cold = {s: timed(lambda s=s: run_mountopt(problem, s))[0] for s in ("ipopt", "sqpmethod")}
+    prepared = prepare(problem)
+    slsqp_fd(prepared)  # warm-up, as the mountopt runs had theirs
+    runs: dict[str, list] = {"ipopt": [], "sqpmethod": [], "slsqp": []}
+    slsqp_times: list[float] = []
+    for k in range(budget.repeats):
+        log(f"  oem repetition {k + 1}/{budget.repeats}")
+        for solver in ("ipopt", "sqpmethod"):
+            runs[solver].append(run_mountopt(problem, solver))
+        timing, baseline = time_baseline(problem, slsqp_fd, 1)
+        slsqp_times.append(timing.median)
+        runs["slsqp"] += baseline
+    methods = {
+        "mountopt_ipopt": mountopt_summary(runs["ipopt"])
+        | {"first_run_in_process_s": cold["ipopt"]},
+        "mountopt_sqpmethod": mountopt_summary(runs["sqpmethod"])
+        | {"first_run_in_process_s": cold["sqpmethod"]},
+        "slsqp_fd": baseline_summary(prepared, Timing.of(slsqp_times), runs["slsqp"]),
+    }
+    methods.update(differential_evolution_runs(problem, prepared, budget, log))
+    reference = methods["mountopt_ipopt"]["time"]["median"]
+    solve_only = methods["mountopt_ipopt"]["solve"]["median"]
+    for result in methods.values():
+        result["ratio_to_ipopt"] = result["time"]["median"] / reference
+        result["ratio_to_ipopt_solve"] = result["time"]["median"] / solve_only
+    return {
+        "problem": str(OEM.relative_to(ROOT)),
+        "initial_F1": float(prepared.initial.decoupling),
+        "design_variables": prepared.space.size,
+        "methods": methods,
+    }
+
+
+def differential_evolution_runs(
+    problem: Problem, prepared: Prepared, budget: Budget, log: Callable[[str], None]
+) -> dict[str, Any]:
+    results = {}
+    for name, vectorized, repeats in (
+        ("differential_evolution", False, budget.de_scalar_repeats),
+        ("differential_evolution_vectorized", True, budget.de_vector_repeats),
+    ):
+        log(f"  {name} ({repeats} run(s), {budget.de_generations} generations)")
+        timing, runs = time_baseline(
+            problem,
+            lambda p, v=vectorized: evolution(p, budget.de_generations, budget.de_population, 0, v),
+            repeats,
+        )
+        summary = baseline_summary(prepared, timing, runs)
+        summary["budget"] = {
+            "max_generations": budget.de_generations,
+            "popsize": budget.de_population,
+            "members": budget.de_population * prepared.space.size,
+            "seed": 0,
+            "polish": False,
+            "updating": "deferred" if vectorized else "immediate",
+        }
+        results[name] = summary
+    return results
+
+
+# --- scaled against unscaled formulation --------------------------------------------------
+
+
+def unscaled(prepared: Prepared) -> Prepared:
+    """The same NLP in physical units: identity DOF scaling and omega2 = 1."""
+    formulation = prepared.formulation
+    scaling = replace(formulation.scaling, dof=np.ones_like(formulation.scaling.dof), omega2=1.0)
+    plain = formulate(
+        prepared.system,
+        prepared.space,
+        formulation.tracking,
+        scaling,
+        prepared.settings,
+        formulation.response,
+    )
+    return replace(prepared, formulation=plain)
+
+
+def scaling_comparison(log: Callable[[str], None]) -> dict[str, Any]:
+    from mountopt.schema import load_problem
+
+    problem = load_problem(OEM)
+    rows = {}
+    for solver in ("ipopt", "sqpmethod"):
+        for label, transform in (("scaled", lambda p: p), ("unscaled", unscaled)):
+            log(f"  {solver}, {label}")
+            prepared = transform(prepare(problem, solver))
+            function = create_solver(prepared)
+            elapsed, solution = timed(lambda p=prepared, f=function: solve(p, solver=f))
+            rows[f"{solver}_{label}"] = {
+                "iterations": solution.iterations,
+                "status": solution.status,
+                "return_status": solution.return_status,
+                "solve_s": elapsed,
+                **check(prepared, solution_design(prepared, solution)),
+            }
+    return rows
+
+
+# --- cost against problem size ------------------------------------------------------------
+
+
+def scaling(budget: Budget, log: Callable[[str], None]) -> list[dict[str, Any]]:
+    rows = []
+    for bodies, mounts in budget.scaling_grid:
+        problem = decoupling_problem(seed=100 * bodies + mounts, n_bodies=bodies, n_mounts=mounts)
+        log(f"  {problem.name}")
+        runs = [run_mountopt(problem, "ipopt") for _ in range(budget.scaling_repeats)]
+        prepared = runs[-1].prepared
+        timing, baseline = time_baseline(problem, slsqp_fd, budget.scaling_repeats)
+        ipopt = mountopt_summary(runs)
+        rows.append(
+            {
+                "problem": problem.name,
+                "dof": prepared.system.size,
+                "mounts": mounts,
+                "design_variables": prepared.space.size,
+                "initial_F1": float(prepared.initial.decoupling),
+                "band_hz": list(prepared.settings.frequency_band_hz or ()),
+                "min_separation_hz": prepared.settings.min_separation_hz,
+                "mountopt_ipopt": ipopt,
+                "slsqp_fd": baseline_summary(prepared, timing, baseline),
+            }
+        )
+    return rows
+
+
+# --- batch modal analysis -----------------------------------------------------------------
+
+
+def random_parameters(prepared: Prepared, count: int, seed: int) -> np.ndarray:
+    """Parameter vectors of oem with the 18 engine-mount positions and stiffnesses drawn
+    uniformly within their optimization bounds."""
+    space = prepared.space
+    designs = np.random.default_rng(seed).uniform(0.0, 1.0, (count, space.size))
+    parameters = np.tile(prepared.system.parameters.nominal, (count, 1))
+    parameters[:, space.indices] = space.lower + designs * space.span
+    return parameters
+
+
+def scipy_loop(prepared: Prepared, parameters: np.ndarray) -> np.ndarray:
+    """One design at a time: `system.matrices(p)`, then `scipy.linalg.eigh`."""
+    frequencies = np.empty((len(parameters), prepared.system.size))
+    for k, p in enumerate(parameters):
+        matrices = prepared.system.matrices(p)
+        eigenvalues = scipy.linalg.eigh(matrices.stiffness, matrices.mass)[0]
+        frequencies[k] = np.sqrt(np.clip(eigenvalues, 0.0, None)) / (2 * np.pi)
+    return frequencies
+
+
+def batch(budget: Budget, log: Callable[[str], None]) -> dict[str, Any]:
+    from mountopt.schema import load_problem
+
+    prepared = prepare(load_problem(OEM))
+    system = prepared.system
+    parameters = random_parameters(prepared, budget.batch_designs, seed=1)
+    batch_analysis(system, parameters[:2000])  # warm-up: the reduced function is cached
+    log(f"  batch_analysis of {budget.batch_designs} designs")
+    analysis, results = repeat(lambda: batch_analysis(system, parameters), budget.batch_repeats)
+    with_modes, _ = repeat(
+        lambda: batch_body_modes(batch_analysis(system, parameters), prepared.problem.powertrain),
+        budget.batch_repeats,
+    )
+    log(f"  scipy loop over {budget.loop_designs} designs")
+    loop_parameters = parameters[: budget.loop_designs]
+    loop, loop_results = repeat(lambda: scipy_loop(prepared, loop_parameters), budget.batch_repeats)
+    agreement = np.max(
+        np.abs(results[-1].frequencies_hz[: budget.loop_designs] - loop_results[-1])
+        / loop_results[-1]
+    )
+    return {
+        "dof": system.size,
+        "varied_parameters": prepared.space.size,
+        "designs": budget.batch_designs,
+        "loop_designs": budget.loop_designs,
+        "threads": 2,
+        "batch_analysis": analysis.as_dict(),
+        "batch_with_body_modes": with_modes.as_dict(),
+        "scipy_loop": loop.as_dict(),
+        "batch_per_s": budget.batch_designs / analysis.median,
+        "batch_with_body_modes_per_s": budget.batch_designs / with_modes.median,
+        "loop_per_s": budget.loop_designs / loop.median,
+        "speedup": (budget.batch_designs / analysis.median) / (budget.loop_designs / loop.median),
+        "max_relative_frequency_difference": float(agreement),
+    }
+
+
+# --- multi-start --------------------------------------------------------------------------
+
+
+def multistart(budget: Budget, log: Callable[[str], None]) -> dict[str, Any]:
+    from mountopt.schema import load_problem
+
+    problem = load_problem(OEM)
+    log(f"  multi_start with {budget.starts} random starts")
+    elapsed, solution = timed(lambda: multi_start(problem, starts=budget.starts, seed=0))
+    starts = solution.starts
+    optimal = [f for f in solution.start_objectives if f is not None]
+    return {
+        "starts": starts,
+        "seed": 0,
+        "total_s": elapsed,
+        "per_start_s": elapsed / starts,
+        "solver_s": solution.wall_s,
+        "build_s": solution.build_s,
+        "optimal_starts": len(optimal),
+        "best_status": solution.status,
+        "best_F1": float(solution.optimal.decoupling),
+        "best_objective": solution.objective,
+    }
+
+
+# --- start-up of the command line ---------------------------------------------------------
+
+
+def command_times(
+    arguments: list[str], repeats: int, environment: dict[str, str]
+) -> dict[str, Any]:
+    times, codes, error = [], [], ""
+    for _ in range(repeats):
+        start = time.perf_counter()
+        done = subprocess.run(
+            [str(CONSOLE_SCRIPT), *arguments],
+            cwd=ROOT,
+            env=environment,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        times.append(time.perf_counter() - start)
+        codes.append(done.returncode)
+        if done.returncode not in (0,):
+            error = done.stderr.strip().splitlines()[-1:] or [""]
+            error = error[0]
+    return {"time": Timing.of(times).as_dict(), "exit_codes": codes, "error": error}
+
+
+def startup(budget: Budget, environment: dict[str, str], log: Callable[[str], None]) -> dict:
+    """Whole-process wall time of the console script, as a user waits for it."""
+    problem = str(OEM.relative_to(ROOT))
+    with tempfile.TemporaryDirectory() as folder:
+        commands = {
+            "version": ["--version"],
+            "modes": ["modes", problem],
+            "solve": ["solve", problem, "--out", os.path.join(folder, "oem")],
+        }
+        results = {}
+        for name, arguments in commands.items():
+            log(f"  mountopt {' '.join(arguments[:2])} ({budget.startup_repeats} runs)")
+            results[name] = {"command": "mountopt " + " ".join(arguments)} | command_times(
+                arguments, budget.startup_repeats, environment
+            )
+    results["solve"]["command"] = f"mountopt solve {problem} --out <tmp>"
+    return results

@@ -1,0 +1,170 @@
+"""Seeded random mounting systems, with or without a decoupling optimization block.
+
+Used by the tests (random systems checked against oracles and invariances) and by the
+benchmarks (cost against problem size). A system is a chain engine -> (subframe ->) body ->
+ground: the engine sits on `n_mounts` engine mounts, a subframe (if any) on `n_mounts` more,
+and the last body on `n_bushings` bushings to ground. Every element has a random position
+near the upper body's CG, random stiffness and a random orientation; every inertia tensor is
+physically possible.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from itertools import pairwise
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .modal import analyse, body_modes
+from .model import build_system
+from .problem import (
+    AXES,
+    DIRECTIONS,
+    GROUND,
+    LOCAL_AXES,
+    Body,
+    DesignVariable,
+    Mount,
+    Optimization,
+    Problem,
+    Variant,
+)
+
+CHAINS = {1: ("engine",), 2: ("engine", "body"), 3: ("engine", "subframe", "body")}
+MASSES = {"engine": 170.0, "subframe": 40.0, "body": 900.0}  # kg, each scaled by U(0.7, 1.3)
+INERTIA_SCALES = {"engine": 10.0, "subframe": 3.0, "body": 1000.0}  # kg m^2
+MOUNT_STIFFNESS = 1.5e5  # N/m, each axis scaled by U(0.3, 3)
+BUSHING_STIFFNESS = 2e4  # N/m
+SPREAD = 0.6  # m: elements lie within this of the upper body's CG, per axis
+
+
+def random_rotation(rng: np.random.Generator) -> np.ndarray:
+    return Rotation.random(random_state=rng).as_matrix()
+
+
+def tensor_to_inertia(tensor: np.ndarray) -> tuple[float, ...]:
+    """xx, yy, zz and the products of inertia xy, xz, yz of a 3x3 tensor (Eq. 13 signs)."""
+    return (tensor[0, 0], tensor[1, 1], tensor[2, 2], -tensor[0, 1], -tensor[0, 2], -tensor[1, 2])
+
+
+def random_inertia(rng: np.random.Generator, scale: float) -> tuple[float, ...]:
+    """xx, yy, zz, xy, xz, yz of a physically possible body (a rotated box)."""
+    principal = scale * rng.uniform(0.5, 1.5, 3)
+    principal[2] = min(principal[2], principal[0] + principal[1])
+    rotation = random_rotation(rng)
+    return tensor_to_inertia(rotation @ np.diag(principal) @ rotation.T)
+
+
+def random_mount(
+    rng: np.random.Generator,
+    name: str,
+    connects: tuple[str, str],
+    centre: np.ndarray,
+    spread: float,
+    stiffness: float,
+) -> Mount:
+    return Mount(
+        name=name,
+        connects=connects,
+        position=tuple(centre + rng.uniform(-spread, spread, 3)),
+        stiffness=tuple(stiffness * rng.uniform(0.3, 3.0, 3)),
+        rotation=tuple(map(tuple, random_rotation(rng))),
+        loss_factor=float(rng.uniform(0.0, 0.2)),
+    )
+
+
+def random_problem(
+    rng: np.random.Generator, n_bodies: int = 2, n_mounts: int = 3, n_bushings: int = 4
+) -> Problem:
+    """A chain engine -> (subframe ->) body -> ground with randomly oriented elements.
+
+    n_bodies is 1 (engine on ground: 6 DOF), 2 (engine, body: 12) or 3 (engine, subframe,
+    body: 18). The engine and the subframe sit on `n_mounts` mounts each, the car body on
+    `n_bushings` bushings; an engine on ground sits on its mounts.
+    """
+    names = CHAINS[n_bodies]
+    bodies = tuple(
+        Body(
+            name,
+            MASSES[name] * rng.uniform(0.7, 1.3),
+            tuple(rng.uniform(-1.0, 1.0, 3)),
+            random_inertia(rng, INERTIA_SCALES[name]),
+        )
+        for name in names
+    )
+    mounts: list[Mount] = []
+    for upper, lower in pairwise([*names, GROUND]):
+        bushings = lower == GROUND and upper != "engine"
+        count, stiffness = (
+            (n_bushings, BUSHING_STIFFNESS) if bushings else (n_mounts, MOUNT_STIFFNESS)
+        )
+        centre = np.array(next(b.cg for b in bodies if b.name == upper))
+        mounts += [
+            random_mount(rng, f"{upper}_{i}", (upper, lower), centre, SPREAD, stiffness)
+            for i in range(count)
+        ]
+    variants = (Variant("all", {name: DIRECTIONS for name in names}),)
+    return Problem("random", bodies, tuple(mounts), variants, powertrain="engine")
+
+
+def _variable(mount: Mount, field: str, half_range: float, relative: bool) -> DesignVariable:
+    """Bounds of a mount's position (+-half_range m) or stiffness (+-half_range relative)."""
+    components, nominal = (
+        (LOCAL_AXES, np.array(mount.stiffness)) if field == "stiffness" else (AXES, mount.position)
+    )
+    nominal = np.asarray(nominal, float)
+    delta = half_range * np.abs(nominal) if relative else np.full(3, half_range)
+    return DesignVariable(
+        path=f"mounts.{mount.name}.{field}",
+        parameters=tuple(f"mounts.{mount.name}.{field}.{c}" for c in components),
+        lower=tuple(nominal - delta),
+        upper=tuple(nominal + delta),
+        initial=tuple(nominal),
+        to_file=1e-3 if field == "stiffness" else 1e3,  # N/m -> N/mm, m -> mm
+        scalar=False,
+    )
+
+
+def with_optimization(
+    problem: Problem,
+    position_range: float = 0.01,
+    stiffness_range: float = 0.3,
+    max_separation_hz: float = 1.0,
+) -> Problem:
+    """The problem with a decoupling optimization of every engine mount's stiffness (+-30 %)
+    and position (+-10 mm), whose start is feasible.
+
+    The band is [0.5 f_min, 2 f_max] of the tracked powertrain modes at the start; the
+    separation is `max_separation_hz`, or half the start's smallest gap between neighbours
+    if that is less.
+    """
+    engine_mounts = [m for m in problem.mounts if problem.powertrain in m.connects]
+    variables = tuple(
+        variable
+        for mount in engine_mounts
+        for variable in (
+            _variable(mount, "position", position_range, relative=False),
+            _variable(mount, "stiffness", stiffness_range, relative=True),
+        )
+    )
+    tracked = body_modes(analyse(build_system(problem)), problem.powertrain)
+    frequencies = np.sort([t.frequency_hz for t in tracked])
+    gap = float(np.min(np.diff(frequencies))) if len(frequencies) > 1 else max_separation_hz
+    optimization = Optimization(
+        variant=problem.variants[0].name,
+        variables=variables,
+        frequency_band_hz=(0.5 * float(frequencies[0]), 2.0 * float(frequencies[-1])),
+        min_separation_hz=min(max_separation_hz, 0.5 * gap),
+    )
+    return replace(problem, optimization=optimization)
+
+
+def decoupling_problem(
+    seed: int, n_bodies: int = 2, n_mounts: int = 3, n_bushings: int = 4
+) -> Problem:
+    """A seeded random system with its decoupling optimization (see `with_optimization`)."""
+    rng = np.random.default_rng(seed)
+    problem = random_problem(rng, n_bodies=n_bodies, n_mounts=n_mounts, n_bushings=n_bushings)
+    size = 6 * n_bodies
+    return with_optimization(replace(problem, name=f"random {size} DOF, {n_mounts} mounts"))

@@ -1,0 +1,77 @@
+"""`benchmarks/bench.py --quick` runs and writes both result files.
+
+Only that it works: no timing is asserted anywhere (the machine is shared and noisy).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "benchmarks" / "bench.py"
+METHODS = {
+    "mountopt_ipopt",
+    "mountopt_sqpmethod",
+    "slsqp_fd",
+    "differential_evolution",
+    "differential_evolution_vectorized",
+}
+TARGETS = {"ipopt_vs_slsqp_fd", "ipopt_vs_differential_evolution", "batch_throughput"}
+SECTIONS = (
+    "## Targets",
+    "## 1. The same problem",
+    "### Scaled against unscaled formulation",
+    "## 2. Cost against problem size",
+    "## Batch evaluation",
+    "## Multi-start",
+    "## Start-up",
+)
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("bench")
+    done = subprocess.run(
+        [sys.executable, str(BENCH), "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    return out
+
+
+def test_the_quick_benchmark_writes_json_with_every_section(quick_run):
+    document = json.loads((quick_run / "bench.json").read_text())
+    assert document["mode"] == "quick"
+    for key in ("machine", "same_problem", "scaled_vs_unscaled", "scaling", "batch"):
+        assert key in document
+    assert {"cpu", "cores", "python", "casadi", "numpy", "scipy", "ipopt"} <= set(
+        document["machine"]
+    )
+    methods = document["same_problem"]["methods"]
+    assert set(methods) == METHODS
+    for result in methods.values():
+        assert {"F1", "max_violation", "time", "evaluations", "ratio_to_ipopt"} <= set(result)
+        assert {"median", "minimum", "maximum", "runs"} <= set(result["time"])
+    assert methods["mountopt_ipopt"]["status"] == "optimal"
+    assert {"dof", "mounts", "mountopt_ipopt", "slsqp_fd"} <= set(document["scaling"][0])
+    assert {"modes", "solve"} <= set(document["startup"])
+    assert {"starts", "best_F1", "per_start_s"} <= set(document["multi_start"])
+    names = {t["name"] for t in document["targets"]}
+    assert TARGETS | {"solve_process"} == names
+    assert all(isinstance(t["met"], bool) for t in document["targets"])
+
+
+def test_the_quick_benchmark_writes_a_readable_table(quick_run):
+    text = (quick_run / "bench.md").read_text()
+    for heading in SECTIONS:
+        assert heading in text
+    assert "casadi" in text and "cores" in text
+    assert "met" in text or "missed" in text
