@@ -187,11 +187,10 @@ def sobol_sensitivity(
     `samples` is the base sample count N of Saltelli's scheme (a power of 2); the model runs
     N (D + 2) times, in batches.
     """
-    from SALib.analyze import sobol as sobol_analyze  # SALib loads only for this study
-    from SALib.sample import sobol as sobol_sample
-
     if samples < 2 or samples & (samples - 1):
         raise InputError([f"--samples: must be a power of 2 of at least 2, got {samples}"])
+    from SALib.analyze import sobol as sobol_analyze  # SALib loads only for this study
+    from SALib.sample import sobol as sobol_sample
     if variables is None:
         variables = problem.optimization.variables if problem.optimization else None
     variables = variables or _default_variables(problem)
