@@ -95,10 +95,6 @@ class Layout:
         start = self.shapes.stop
         return slice(start, start + (2 * self.n_dofs if self.with_response else 0))
 
-    @property
-    def size(self) -> int:
-        return self.response.stop
-
 
 @dataclass(frozen=True)
 class Formulation:

@@ -80,10 +80,6 @@ class Solution:
     start_objectives: tuple[float | None, ...] = ()
     x: np.ndarray | None = field(default=None, repr=False)
 
-    @property
-    def optimal_status(self) -> bool:
-        return self.status == "optimal"
-
 
 @dataclass(frozen=True)
 class Prepared:

@@ -7,8 +7,6 @@ import numpy as np
 from .model import Matrices, System
 from .problem import AXES, DIRECTIONS, Excitation
 
-TRANSLATIONS = AXES
-
 
 def load_vector(system: System, excitation: Excitation) -> np.ndarray:
     """Generalized force amplitudes on the free DOFs: forces and moments act at each CG."""
@@ -27,7 +25,7 @@ def harmonic_response(matrices: Matrices, frequency_hz: float, forces: np.ndarra
 
 
 def translation_rows(system: System, body: str) -> list[int]:
-    return [system.dof_index(body, a) for a in TRANSLATIONS if (body, a) in system.dofs]
+    return [system.dof_index(body, a) for a in AXES if (body, a) in system.dofs]
 
 
 def cg_displacement(system: System, response: np.ndarray, body: str) -> float:
