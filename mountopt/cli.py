@@ -72,6 +72,19 @@ json_option = click.option(
 )
 
 
+def out_option(files: str, default: str = "results/<problem file stem>/"):
+    return click.option(
+        "--out",
+        type=click.Path(file_okay=False),
+        help=f"Folder for {files} (default: {default}).",
+    )
+
+
+variant_option = click.option(
+    "--variant", help="The variant to use (default: the first in the file)."
+)
+
+
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="mountopt")
 def main() -> None:
@@ -85,11 +98,9 @@ def main() -> None:
 
 @main.command()
 @problem_argument
-@click.option("--variant", help="The variant to analyse (default: the first in the file).")
-@click.option(
-    "--out",
-    type=click.Path(file_okay=False),
-    help="Also write modes_<variant>.csv and modes_<variant>.json to this folder.",
+@variant_option
+@out_option(
+    "modes_<variant>.csv and modes_<variant>.json", default="none; without it nothing is written"
 )
 @json_option
 def modes(problem: str, variant: str | None, out: str | None, as_json: bool) -> None:
@@ -106,14 +117,6 @@ def modes(problem: str, variant: str | None, out: str | None, as_json: bool) -> 
     if out:
         text += _wrote(outputs.write_modes(document, Path(out)))
     _emit(document, text, as_json)
-
-
-def out_option(files: str):
-    return click.option(
-        "--out",
-        type=click.Path(file_okay=False),
-        help=f"Folder for {files} (default: results/<problem file stem>/).",
-    )
 
 
 @main.command()
@@ -195,12 +198,7 @@ def default_out(problem: str) -> Path:
     "sqpmethod-exact, or any CasADi nlpsol plugin such as uno or blocksqp. Overrides the "
     "file's optimization.solver.name.",
 )
-@click.option(
-    "--out",
-    type=click.Path(file_okay=False),
-    help="Folder for solution.json, report.md, decoupling.png and optimized.yaml "
-    "(default: results/<problem file stem>/).",
-)
+@out_option("solution.json, report.md, decoupling.png and optimized.yaml")
 @click.option(
     "--starts",
     type=click.IntRange(min=0),
@@ -258,11 +256,7 @@ def solve(
     help="Points on the front, its two ends included.",
 )
 @click.option("--solver", help="As for `solve` (default: the file's, usually ipopt).")
-@click.option(
-    "--out",
-    type=click.Path(file_okay=False),
-    help="Folder for pareto.csv and pareto.png (default: results/<problem file stem>/).",
-)
+@out_option("pareto.csv and pareto.png")
 @verbose_option
 @json_option
 def pareto(
@@ -314,11 +308,6 @@ def _numbers(option: str, value: str) -> list[float]:
         raise InputError(
             [f"{option}: expected numbers separated by commas, got {value!r}"]
         ) from None
-
-
-variant_option = click.option(
-    "--variant", help="The variant to study (default: the first in the file)."
-)
 
 
 @main.command()
@@ -508,11 +497,7 @@ EXPORT_FORMATS = ("nl", "casadi", "c")
     help="nl: AMPL .nl (with .col/.row names) for KNITRO, CONOPT, SCIP, ...; casadi: "
     "Function.save files; c: C source and headers from CasADi's code generator. Repeatable.",
 )
-@click.option(
-    "--out",
-    type=click.Path(file_okay=False),
-    help="Folder for the files (default: results/<problem file stem>/export/).",
-)
+@out_option("the files", default="results/<problem file stem>/export/")
 @json_option
 def export_nlp(problem: str, formats: tuple[str, ...], out: str | None, as_json: bool) -> None:
     """Write the decoupling NLP for other solvers, exactly as `mountopt solve` solves it.

@@ -18,10 +18,20 @@ def load_vector(system: System, excitation: Excitation) -> np.ndarray:
     return forces
 
 
+def harmonic_responses(
+    matrices: Matrices, frequencies_hz: np.ndarray, forces: np.ndarray
+) -> np.ndarray:
+    """Complex amplitudes q (F, n) at each frequency, for the same load amplitudes f."""
+    omega2 = (2 * np.pi * np.atleast_1d(frequencies_hz)) ** 2
+    dynamic = (matrices.stiffness + 1j * matrices.damping)[None] - omega2[:, None, None] * (
+        matrices.mass[None]
+    )
+    loads = np.broadcast_to(forces.astype(complex), (len(omega2), len(forces)))
+    return np.linalg.solve(dynamic, loads[..., None])[..., 0]
+
+
 def harmonic_response(matrices: Matrices, frequency_hz: float, forces: np.ndarray) -> np.ndarray:
-    omega2 = (2 * np.pi * frequency_hz) ** 2
-    dynamic = matrices.stiffness + 1j * matrices.damping - omega2 * matrices.mass
-    return np.linalg.solve(dynamic, forces.astype(complex))
+    return harmonic_responses(matrices, np.array([frequency_hz]), forces)[0]
 
 
 def translation_rows(system: System, body: str) -> list[int]:

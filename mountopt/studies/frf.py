@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import InputError
 from ..model import build_system
 from ..problem import DIRECTIONS, Problem
-from ..response import load_vector
+from ..response import harmonic_responses, load_vector
 
 
 @dataclass(frozen=True)
@@ -90,15 +90,7 @@ def frequency_response(
 
 def _variant_response(problem: Problem, variant: str, excitation, frequencies: np.ndarray):
     system = build_system(problem, variant)
-    matrices = system.matrices()
-    omega2 = (2 * np.pi * frequencies) ** 2
-    dynamic = (matrices.stiffness + 1j * matrices.damping)[None] - omega2[:, None, None] * (
-        matrices.mass[None]
-    )
-    forces = np.broadcast_to(
-        load_vector(system, excitation).astype(complex), (len(omega2), system.size)
-    )
-    q = np.linalg.solve(dynamic, forces[..., None])[..., 0]  # (F, n)
+    q = harmonic_responses(system.matrices(), frequencies, load_vector(system, excitation))
     bodies = {}
     for body in problem.body_names:
         amplitudes = np.zeros((len(frequencies), 6), complex)

@@ -191,6 +191,7 @@ def sobol_sensitivity(
         raise InputError([f"--samples: must be a power of 2 of at least 2, got {samples}"])
     from SALib.analyze import sobol as sobol_analyze  # SALib loads only for this study
     from SALib.sample import sobol as sobol_sample
+
     if variables is None:
         variables = problem.optimization.variables if problem.optimization else None
     variables = variables or _default_variables(problem)
