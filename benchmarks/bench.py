@@ -54,31 +54,32 @@ def _milliseconds(seconds: float) -> str:
     return f"{value:,.0f}" if value >= 10 else f"{value:.2g}"
 
 
+REFERENCES = {"mountopt_ipopt": "cold", "mountopt_ipopt_cached": "solver cached"}
+
+
 def _ratio_target(
-    methods: dict[str, Any], baseline: str, label: str, threshold: float
+    methods: dict[str, Any], baseline: str, label: str, threshold: float, reference: str
 ) -> dict[str, Any]:
-    ipopt, other = methods["mountopt_ipopt"], methods[baseline]
-    ratio = other["ratio_to_ipopt"]
+    ipopt, other = methods[reference], methods[baseline]
+    ratio = other["time"]["median"] / ipopt["time"]["median"]
     good = _as_good(ipopt, other)
     per_evaluation = other["time"]["median"] / other["evaluations"]
     # The model-evaluation cost at which the baseline's evaluations alone would take
     # `threshold` times mountopt's time (an external FE or MBS run costs far more than ours).
     break_even = threshold * ipopt["time"]["median"] / other["evaluations"]
     return {
-        "name": f"ipopt_vs_{baseline}",
-        "target": f"mountopt IPOPT (build + solve) >= {threshold:g}x faster than {label}, "
-        "objective at least as good",
-        "measured": f"{report_md.ratio(ratio)}x ({1000 * ipopt['time']['median']:.0f} ms vs "
+        "name": f"{reference}_vs_{baseline}",
+        "target": f"mountopt IPOPT (build + solve, {REFERENCES[reference]}) >= {threshold:g}x "
+        f"faster than {label}, objective at least as good",
+        "measured": f"{report_md.ratio(ratio)}x ({1000 * ipopt['time']['median']:.1f} ms vs "
         f"{other['time']['median']:.3g} s); F1 {ipopt['F1']:.6f} vs {other['F1']:.6f}",
         "value": ratio,
         "objective_as_good": good,
         "baseline_s_per_evaluation": per_evaluation,
         "break_even_s_per_evaluation": break_even,
-        "ratio_to_solve_alone": other["ratio_to_ipopt_solve"],
-        "note": f"solve alone (solver built): {report_md.ratio(other['ratio_to_ipopt_solve'])}x; "
-        f"{other['evaluations']:,} model evaluations at {1e6 * per_evaluation:.0f} us each, "
-        f"overheads included; {threshold:g}x would hold from {_milliseconds(break_even)} ms "
-        "per evaluation",
+        "note": f"{other['evaluations']:,} model evaluations at {1e6 * per_evaluation:.0f} us "
+        f"each, overheads included; {threshold:g}x would hold from "
+        f"{_milliseconds(break_even)} ms per evaluation",
         "met": bool(ratio >= threshold and good),
     }
 
@@ -90,8 +91,14 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
     solve_s = solve["time"]["median"]
     solve_ok = all(code == 0 for code in solve["exit_codes"])
     return [
-        _ratio_target(methods, "slsqp_fd", "SLSQP-FD (NLPQL emulated)", TARGET_SLSQP_RATIO),
-        _ratio_target(methods, "differential_evolution", "differential evolution", TARGET_DE_RATIO),
+        *(
+            _ratio_target(methods, baseline, label, threshold, reference)
+            for baseline, label, threshold in (
+                ("slsqp_fd", "SLSQP-FD (NLPQL emulated)", TARGET_SLSQP_RATIO),
+                ("differential_evolution", "differential evolution", TARGET_DE_RATIO),
+            )
+            for reference in REFERENCES
+        ),
         {
             "name": "batch_throughput",
             "target": f"batch modal analysis >= {TARGET_BATCH_PER_S:,.0f} 12-DOF designs/s",

@@ -5,8 +5,10 @@ from __future__ import annotations
 from typing import Any
 
 METHOD_LABELS = {
-    "mountopt_ipopt": "mountopt, IPOPT (build + solve)",
-    "mountopt_sqpmethod": "mountopt, sqpmethod BFGS (build + solve)",
+    "mountopt_ipopt": "mountopt, IPOPT (build + solve), cold",
+    "mountopt_ipopt_cached": "mountopt, IPOPT (build + solve), solver cached for the structure",
+    "mountopt_sqpmethod": "mountopt, sqpmethod BFGS (build + solve), cold",
+    "mountopt_sqpmethod_cached": "mountopt, sqpmethod BFGS (build + solve), solver cached",
     "slsqp_fd": "SLSQP + forward differences (Isight/NLPQL emulated)",
     "differential_evolution": "differential evolution",
     "differential_evolution_vectorized": "differential evolution, vectorized (batch eigh)",
@@ -75,22 +77,24 @@ def same_problem(section: dict[str, Any]) -> list[str]:
                 f"{r['evaluations']:,}",
                 str(r["iterations"]),
                 ratio(r["ratio_to_ipopt"]),
-                ratio(r["ratio_to_ipopt_solve"]),
+                ratio(r["ratio_to_ipopt_cached"]),
             ]
         )
     split = []
-    for key in ("mountopt_ipopt", "mountopt_sqpmethod"):
+    for key in ("mountopt_ipopt", "mountopt_ipopt_cached", "mountopt_sqpmethod"):
         r = section["methods"][key]
+        first = r["first_run_in_process_s"]
         split.append(
             [
-                METHOD_LABELS[key].split(" (")[0],
+                METHOD_LABELS[key].split(" (")[0] + (", cached" if "cached" in key else ", cold"),
                 milliseconds(r["prepare"]["median"]),
                 milliseconds(r["create_solver"]["median"]),
                 milliseconds(r["build"]["median"]),
                 milliseconds(r["solve"]["median"]),
                 milliseconds(r["solver_call"]["median"]),
+                milliseconds(r["solver_own"]["median"]),
                 milliseconds(r["time"]["median"]),
-                milliseconds(r["first_run_in_process_s"]),
+                "-" if first is None else milliseconds(first),
                 f"{r['nlp']['variables']} x {r['nlp']['constraints']}",
             ]
         )
@@ -114,14 +118,15 @@ def same_problem(section: dict[str, Any]) -> list[str]:
                 "runs",
                 "model evaluations",
                 "iterations",
-                "time / IPOPT",
-                "time / IPOPT solve alone",
+                "time / IPOPT cold",
+                "time / IPOPT cached",
             ],
             rows,
         ),
         "",
         "mountopt's time split (ms, medians); `solve` holds the warm start, the NLP solve and "
-        "the verification, `solver call` the NLP solve alone:",
+        "the verification, `solver call` the NLP solve alone, `solver's own` that call less the "
+        "time in the NLP's functions (IPOPT's linear algebra, MUMPS, and bookkeeping):",
         "",
         *table(
             [
@@ -131,6 +136,7 @@ def same_problem(section: dict[str, Any]) -> list[str]:
                 "build",
                 "solve",
                 "solver call",
+                "solver's own",
                 "build + solve",
                 "first run in process",
                 "NLP size",
@@ -138,9 +144,15 @@ def same_problem(section: dict[str, Any]) -> list[str]:
             split,
         ),
         "",
-        "- `time / IPOPT` divides by mountopt IPOPT's build + solve; `solve alone` by its "
-        "solve (warm start, NLP solve, verification) with the solver already built, as in a "
-        "multi-start or a re-solve.",
+        "- Cold: every cache is cleared before each run, so the solver, with CasADi's "
+        "symbolic Hessian, is built. Cached: a problem of the same structure with other "
+        f"numbers (the engine's mass and inertia x{section['primer_mass_factor']:g}) was "
+        "solved first, untimed, and its solver is reused; the timed run still loads, "
+        "prepares, warm-starts, solves and verifies the oem problem itself. This is what "
+        "every problem after the first of a topology costs in one process: a multi-start, "
+        "a DOE of loads or masses, a Pareto front, a script that loops over variants.",
+        "- `time / IPOPT cold` and `cached` divide by the median build + solve of those two "
+        "IPOPT rows.",
         "- mountopt's evaluations are CasADi's counts of f, g, grad f, jac g and Hessian calls "
         "(sqpmethod: fg and jac fg); "
         "a baseline's are numeric modal analyses (one per distinct design, which gives the "
@@ -279,8 +291,9 @@ def throughput(batch: dict[str, Any], multi: dict[str, Any]) -> list[str]:
         f"`optimize.multi_start(problem, starts={multi['starts'] - 1}, seed=0)`: "
         f"{multi['starts']} starts (the initial design and {multi['starts'] - 1} random ones) "
         f"in {multi['total_s']:.2f} s, {1000 * multi['per_start_s']:.1f} ms per start "
-        f"({multi['solver_s']:.2f} s in the NLP solver, {multi['build_s']:.2f} s building "
-        f"solvers); {multi['optimal_starts']} optimal; best F1 = {multi['best_F1']:.6f} "
+        f"({multi['solver_s']:.2f} s in the NLP solver, {multi['build_s']:.2f} s preparing "
+        f"the starts and building solvers, from cold caches); {multi['optimal_starts']} "
+        f"optimal; best F1 = {multi['best_F1']:.6f} "
         f"({multi['best_status']}).",
         "",
     ]

@@ -19,13 +19,23 @@ from common import Timing, check, repeat, timed
 
 from mountopt.formulation import formulate, unpack
 from mountopt.modal import batch_analysis, batch_body_modes
-from mountopt.optimize import Prepared, Solution, create_solver, multi_start, prepare, solve
+from mountopt.optimize import (
+    SOLVERS,
+    Prepared,
+    Solution,
+    clear_caches,
+    create_solver,
+    multi_start,
+    prepare,
+    solve,
+)
 from mountopt.problem import Problem
-from mountopt.synthetic import decoupling_problem
+from mountopt.synthetic import decoupling_problem, scaled_body
 
 ROOT = Path(__file__).resolve().parents[1]
 OEM = ROOT / "problems" / "oem.yaml"
 CONSOLE_SCRIPT = Path(sys.executable).parent / "mountopt"
+PRIMER_MASS_FACTOR = 1.15  # the cached runs' solver was built for the engine 15 % heavier
 
 
 @dataclass(frozen=True)
@@ -74,6 +84,8 @@ class MountoptRun:
     prepared: Prepared
     solution: Solution
     evaluations: int  # every n_call_nlp_* count of the solver's statistics
+    solver_reused: bool  # create_solver found it in the cache
+    evaluation_s: float  # wall time in the NLP's functions, from the solver's statistics
 
     @property
     def build_s(self) -> float:
@@ -84,12 +96,29 @@ class MountoptRun:
         return self.build_s + self.solve_s
 
 
-def run_mountopt(problem: Problem, solver: str) -> MountoptRun:
-    """From the Problem to a verified Solution: prepare, create_solver, solve; each timed."""
+def run_mountopt(problem: Problem, solver: str, primer: Problem | None = None) -> MountoptRun:
+    """From the Problem to a verified Solution: prepare, create_solver, solve; each timed.
+
+    Cold: every cache is cleared first, so the solver is built. With a `primer` (a problem of
+    the same structure with other numbers), that one is solved first, untimed, and its
+    solver is reused: what a second problem of a topology costs in one process."""
+    clear_caches()
+    if primer is not None:
+        solve(prepare(primer, solver))
     prepare_s, prepared = timed(lambda: prepare(problem, solver))
+    hits = SOLVERS.hits
     create_s, function = timed(lambda: create_solver(prepared))
     solve_s, solution = timed(lambda: solve(prepared, solver=function))
-    return MountoptRun(prepare_s, create_s, solve_s, prepared, solution, nlp_evaluations(function))
+    return MountoptRun(
+        prepare_s,
+        create_s,
+        solve_s,
+        prepared,
+        solution,
+        nlp_evaluations(function),
+        SOLVERS.hits > hits,
+        evaluation_seconds(function),
+    )
 
 
 def nlp_evaluations(function: Any) -> int:
@@ -100,6 +129,11 @@ def nlp_evaluations(function: Any) -> int:
     """
     stats = function.stats()
     return sum(int(v or 0) for k, v in stats.items() if k.startswith("n_call_nlp_"))
+
+
+def evaluation_seconds(function: Any) -> float:
+    stats = function.stats()
+    return sum(float(v or 0) for k, v in stats.items() if k.startswith("t_wall_nlp_"))
 
 
 def solution_design(prepared: Prepared, solution: Solution) -> np.ndarray:
@@ -119,8 +153,11 @@ def mountopt_summary(runs: list[MountoptRun]) -> dict[str, Any]:
         "create_solver": Timing.of([r.create_s for r in runs]).as_dict(),
         "solve": Timing.of([r.solve_s for r in runs]).as_dict(),
         "solver_call": Timing.of([r.solution.wall_s for r in runs]).as_dict(),
+        # The solver's own work: the solver call less the time in the NLP's functions.
+        "solver_own": Timing.of([r.solution.wall_s - r.evaluation_s for r in runs]).as_dict(),
         "iterations": solution.iterations,
         "evaluations": last.evaluations,
+        "solver_reused": all(r.solver_reused for r in runs),
         "solution_evaluations": solution.evaluations,
         "status": solution.status,
         "return_status": solution.return_status,
@@ -163,35 +200,42 @@ def same_problem(budget: Budget, log: Callable[[str], None]) -> dict[str, Any]:
     from mountopt.schema import load_problem
 
     problem = load_problem(OEM)
-    cold = {s: timed(lambda s=s: run_mountopt(problem, s))[0] for s in ("ipopt", "sqpmethod")}
+    primer = scaled_body(problem, problem.powertrain, PRIMER_MASS_FACTOR)
+    variants = {
+        "mountopt_ipopt": ("ipopt", None),
+        "mountopt_ipopt_cached": ("ipopt", primer),
+        "mountopt_sqpmethod": ("sqpmethod", None),
+        "mountopt_sqpmethod_cached": ("sqpmethod", primer),
+    }
+    first = {s: timed(lambda s=s: run_mountopt(problem, s))[0] for s in ("ipopt", "sqpmethod")}
     prepared = prepare(problem)
     slsqp_fd(prepared)  # warm-up, as the mountopt runs had theirs
-    runs: dict[str, list] = {"ipopt": [], "sqpmethod": [], "slsqp": []}
+    runs: dict[str, list] = {name: [] for name in (*variants, "slsqp")}
     slsqp_times: list[float] = []
     for k in range(budget.repeats):
         log(f"  oem repetition {k + 1}/{budget.repeats}")
-        for solver in ("ipopt", "sqpmethod"):
-            runs[solver].append(run_mountopt(problem, solver))
+        for name, (solver, primed_by) in variants.items():
+            runs[name].append(run_mountopt(problem, solver, primed_by))
         timing, baseline = time_baseline(problem, slsqp_fd, 1)
         slsqp_times.append(timing.median)
         runs["slsqp"] += baseline
     methods = {
-        "mountopt_ipopt": mountopt_summary(runs["ipopt"])
-        | {"first_run_in_process_s": cold["ipopt"]},
-        "mountopt_sqpmethod": mountopt_summary(runs["sqpmethod"])
-        | {"first_run_in_process_s": cold["sqpmethod"]},
-        "slsqp_fd": baseline_summary(prepared, Timing.of(slsqp_times), runs["slsqp"]),
+        name: mountopt_summary(runs[name])
+        | {"first_run_in_process_s": first[solver] if primed_by is None else None}
+        for name, (solver, primed_by) in variants.items()
     }
+    methods["slsqp_fd"] = baseline_summary(prepared, Timing.of(slsqp_times), runs["slsqp"])
     methods.update(differential_evolution_runs(problem, prepared, budget, log))
-    reference = methods["mountopt_ipopt"]["time"]["median"]
-    solve_only = methods["mountopt_ipopt"]["solve"]["median"]
+    cold = methods["mountopt_ipopt"]["time"]["median"]
+    cached = methods["mountopt_ipopt_cached"]["time"]["median"]
     for result in methods.values():
-        result["ratio_to_ipopt"] = result["time"]["median"] / reference
-        result["ratio_to_ipopt_solve"] = result["time"]["median"] / solve_only
+        result["ratio_to_ipopt"] = result["time"]["median"] / cold
+        result["ratio_to_ipopt_cached"] = result["time"]["median"] / cached
     return {
         "problem": str(OEM.relative_to(ROOT)),
         "initial_F1": float(prepared.initial.decoupling),
         "design_variables": prepared.space.size,
+        "primer_mass_factor": PRIMER_MASS_FACTOR,
         "methods": methods,
     }
 
@@ -358,6 +402,7 @@ def multistart(budget: Budget, log: Callable[[str], None]) -> dict[str, Any]:
 
     problem = load_problem(OEM)
     log(f"  multi_start with {budget.starts} random starts")
+    clear_caches()  # cold: the solvers of each tracking order are built inside
     elapsed, solution = timed(lambda: multi_start(problem, starts=budget.starts, seed=0))
     starts = solution.starts
     optimal = [f for f in solution.start_objectives if f is not None]

@@ -79,18 +79,18 @@ class Nlp:
 def prepared_nlp(prepared: optimize.Prepared) -> Nlp:
     """The NLP of a prepared optimization, with the initial point `mountopt solve` uses."""
     formulation, space, settings = prepared.formulation, prepared.space, prepared.settings
-    p0 = np.array([optimize.UNBOUNDED] * formulation.parameter.numel())
+    objective, constraints = formulation.numeric()
     return Nlp(
         x=formulation.x,
-        p=formulation.parameter,
-        f=formulation.objective,
-        g=formulation.constraints,
+        p=formulation.epsilon,
+        f=objective,
+        g=constraints,
         lbx=formulation.lbx,
         ubx=formulation.ubx,
         lbg=formulation.lbg,
         ubg=formulation.ubg,
         x0=warm_start(formulation, space.normalized(space.initial)),
-        p0=p0,
+        p0=np.array([optimize.UNBOUNDED] * formulation.epsilon.numel()),
         variable_names=formulation.variable_names,
         constraint_names=formulation.constraint_names,
         solver=settings.solver,

@@ -19,14 +19,15 @@ of mode j in its tracked DOF) and F2 the body's CG displacement amplitude (m).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from .cache import StructureCache
 from .design import DesignSpace
 from .modal import ModalResult, TrackedMode, analyse, body_modes
-from .model import System
+from .model import System, Topology
 from .problem import Excitation, Optimization
 from .response import harmonic_response, load_vector, translation_rows
 
@@ -97,8 +98,65 @@ class Layout:
 
 
 @dataclass(frozen=True)
+class Structure:
+    """What fixes the NLP's expressions. Every number (nominal values, bounds of the design,
+    scaling, weights, loads) is an NLP parameter, so problems of one structure share one NLP
+    and one solver."""
+
+    topology: Topology
+    parameter_count: int
+    fixed: tuple[int, ...]  # parameters held as NLP parameters: the nonzero, undesigned ones
+    design: tuple[int, ...]  # parameters the design sets
+    tracking: Tracking
+    response_rows: tuple[int, ...] | None  # the body's translation rows; None: no response
+    response_in_objective: bool
+    bound_response: bool
+
+    @property
+    def n_dofs(self) -> int:
+        return len(self.topology.dofs)
+
+    def data_sizes(self) -> tuple[tuple[str, int], ...]:
+        """The NLP parameter vector's segments, in order (epsilon, if any, comes after)."""
+        sizes = [
+            ("nominal", len(self.fixed)),
+            ("design_lower", len(self.design)),
+            ("design_span", len(self.design)),
+            ("dof_scale", self.n_dofs),
+            ("omega2_ref", 1),
+            ("decoupling_0", 1),
+            ("decoupling_weight", 1),
+        ]
+        if self.response_rows is not None:
+            sizes += [
+                ("response_0", 1),
+                ("response_weight", 1),
+                ("amplitude", 1),
+                ("excitation_omega2", 1),
+                ("load", self.n_dofs),
+            ]
+        return tuple(sizes)
+
+
+@dataclass(frozen=True)
+class Template:
+    """The symbolic NLP of a structure: `f(x, data)`, `g(x, data, epsilon)`."""
+
+    x: ca.SX
+    data: ca.SX
+    epsilon: ca.SX  # the Pareto front's bound on F2 / F2_0, or empty
+    objective: ca.SX
+    constraints: ca.SX
+    terms: ca.Function  # (x, data) -> (F1, F2, E): E holds each slot's energy fraction
+    equality_count: int
+    separation_count: int
+    upper_count: int
+
+
+@dataclass(frozen=True)
 class Formulation:
-    """The NLP `min f(x) s.t. lbg <= g(x) <= ubg, lbx <= x <= ubx`, with names and layout."""
+    """The NLP `min f(x, p) s.t. lbg <= g(x, p) <= ubg, lbx <= x <= ubx` of one problem: a
+    shared template and this problem's parameter values, with names and layout."""
 
     system: System
     space: DesignSpace
@@ -107,24 +165,63 @@ class Formulation:
     layout: Layout
     settings: Optimization
     response: ResponseTarget | None
-    x: ca.SX
-    parameter: ca.SX  # epsilon of the Pareto front's F2 bound, or empty
-    objective: ca.SX
-    constraints: ca.SX
-    terms: ca.Function  # x -> (F1, F2, E): E holds each slot's energy fraction
+    structure: Structure
+    template: Template
+    data_values: np.ndarray
     lbx: np.ndarray
     ubx: np.ndarray
     lbg: np.ndarray
     ubg: np.ndarray
     variable_names: tuple[str, ...]
     constraint_names: tuple[str, ...]
-    equality_count: int = field(default=0)
+
+    @property
+    def x(self) -> ca.SX:
+        return self.template.x
+
+    @property
+    def epsilon(self) -> ca.SX:
+        return self.template.epsilon
+
+    @property
+    def parameter(self) -> ca.SX:
+        return ca.vertcat(self.template.data, self.template.epsilon)
+
+    @property
+    def objective(self) -> ca.SX:
+        return self.template.objective
+
+    @property
+    def constraints(self) -> ca.SX:
+        return self.template.constraints
+
+    @property
+    def equality_count(self) -> int:
+        return self.template.equality_count
+
+    def parameter_values(self, epsilon: float) -> np.ndarray:
+        """The NLP parameter vector: this problem's data, then epsilon if the NLP has one."""
+        return np.r_[self.data_values, [epsilon] * self.epsilon.numel()]
+
+    def terms(self, x) -> list:
+        """F1, F2 and E at an NLP point (numeric or symbolic)."""
+        return self.template.terms(x, self.data_values)
 
     def nlp(self) -> dict:
-        problem = {"x": self.x, "f": self.objective, "g": self.constraints}
-        if self.parameter.numel():
-            problem["p"] = self.parameter
-        return problem
+        return {"x": self.x, "p": self.parameter, "f": self.objective, "g": self.constraints}
+
+    def numeric(self) -> tuple[ca.SX, ca.SX]:
+        """The objective and constraints with this problem's data written in as constants,
+        which CasADi folds: expressions of `x` and `epsilon` alone, for export."""
+        folded = ca.Function(
+            "nlp",
+            [self.x, self.template.data, self.epsilon],
+            [
+                self.objective,
+                self.constraints,
+            ],
+        )(self.x, ca.DM(self.data_values), self.epsilon)
+        return folded[0], folded[1]
 
 
 def reference_omega2(settings: Optimization) -> float:
@@ -161,6 +258,136 @@ def make_scaling(
     )
 
 
+TEMPLATES: StructureCache[Template] = StructureCache(size=64)
+
+
+def structure_of(
+    system: System,
+    space: DesignSpace,
+    tracking: Tracking,
+    settings: Optimization,
+    response: ResponseTarget | None,
+    bound_response: bool,
+) -> Structure:
+    designed = {int(i) for i in space.indices}
+    nonzero = np.flatnonzero(system.parameters.nominal)
+    return Structure(
+        topology=system.topology,
+        parameter_count=len(system.parameters),
+        fixed=tuple(int(i) for i in nonzero if int(i) not in designed),
+        design=tuple(int(i) for i in space.indices),
+        tracking=tracking,
+        response_rows=None if response is None else tuple(translation_rows(system, response.body)),
+        response_in_objective=response is not None and settings.response_weight > 0,
+        bound_response=bound_response and response is not None,
+    )
+
+
+def data_values(
+    structure: Structure,
+    system: System,
+    space: DesignSpace,
+    scaling: Scaling,
+    settings: Optimization,
+    response: ResponseTarget | None,
+) -> np.ndarray:
+    """This problem's numbers, in the order of `structure.data_sizes()`."""
+    values = [
+        system.parameters.nominal[list(structure.fixed)],
+        space.lower,
+        space.span,
+        scaling.dof,
+        scaling.omega2,
+        scaling.decoupling,
+        settings.decoupling_weight,
+    ]
+    if response is not None:
+        values += [
+            scaling.response,
+            settings.response_weight,
+            scaling.amplitude,
+            (TWO_PI * response.excitation.frequency_hz) ** 2,
+            load_vector(system, response.excitation),
+        ]
+    return np.concatenate([np.atleast_1d(np.asarray(v, float)) for v in values])
+
+
+def template(structure: Structure, function: ca.Function) -> Template:
+    """The symbolic NLP of a structure, built once per process. `function` is the system's
+    `p -> (M, K, D)`, which the structure's topology fixes."""
+    return TEMPLATES.get(structure, lambda: _build_template(structure, function))
+
+
+def _build_template(structure: Structure, function: ca.Function) -> Template:
+    n, tracking = structure.n_dofs, structure.tracking
+    m = len(tracking.directions)
+    data = {name: ca.SX.sym(name, size) for name, size in structure.data_sizes()}
+    design = ca.SX.sym("x", len(structure.design))
+    frequency = ca.SX.sym("f", m)
+    shapes = ca.SX.sym("psi", n, m)
+    rows = structure.response_rows
+    response_vars = ca.SX.sym("w", n, 2) if rows is not None else ca.SX(n, 0)
+    p = ca.SX.zeros(structure.parameter_count)  # exact zeros, which CasADi folds away
+    for k, index in enumerate(structure.fixed):
+        p[index] = data["nominal"][k]
+    for k, index in enumerate(structure.design):
+        p[index] = data["design_lower"][k] + design[k] * data["design_span"][k]
+    mass, stiffness, damping = function(p)
+    s = ca.diag(data["dof_scale"])
+    mass_s, stiffness_s, damping_s = s @ mass @ s, s @ stiffness @ s, s @ damping @ s
+    omega2_ref = data["omega2_ref"]
+
+    residuals, normalizations, energies = [], [], []
+    for j in range(m):
+        psi = shapes[:, j]
+        momentum = mass_s @ psi
+        eigenvalue = (TWO_PI * frequency[j]) ** 2
+        residuals.append((stiffness_s @ psi - eigenvalue * momentum) / omega2_ref)
+        normalizations.append(ca.dot(psi, momentum) - 1)
+        energies.append(psi[tracking.rows[j]] * momentum[tracking.rows[j]])
+    energy = ca.vertcat(*energies)
+    decoupling = m - ca.sum1(energy)
+    objective = data["decoupling_weight"] * decoupling / data["decoupling_0"]
+
+    response_residuals, body_response = [], ca.SX(0)
+    if rows is not None:
+        dynamic = stiffness_s - data["excitation_omega2"] * mass_s
+        forces = data["dof_scale"] * data["load"] / data["amplitude"]
+        real, imag = response_vars[:, 0], response_vars[:, 1]
+        response_residuals = [
+            (dynamic @ real - damping_s @ imag - forces) / omega2_ref,
+            (damping_s @ real + dynamic @ imag) / omega2_ref,
+        ]
+        weights = (data["dof_scale"][list(rows)] * data["amplitude"]) ** 2
+        body_response = ca.sqrt(ca.dot(weights, real[list(rows)] ** 2 + imag[list(rows)] ** 2))
+        if structure.response_in_objective:
+            objective += data["response_weight"] * body_response / data["response_0"]
+
+    separation = [frequency[b] - frequency[a] for a, b in tracking.neighbours()]
+    equalities = ca.vertcat(*residuals, *normalizations, *response_residuals)
+    epsilon = ca.SX.sym("epsilon") if structure.bound_response else ca.SX(0, 1)
+    upper_bounds = [body_response / data["response_0"] - epsilon] if epsilon.numel() else []
+    x = ca.vertcat(design, frequency, ca.vec(shapes), ca.vec(response_vars))
+    data_vector = ca.vertcat(*data.values())
+    return Template(
+        x=x,
+        data=data_vector,
+        epsilon=epsilon,
+        objective=objective,
+        constraints=ca.vertcat(equalities, *separation, *upper_bounds),
+        terms=ca.Function(
+            "terms",
+            [x, data_vector],
+            [decoupling, body_response, energy],
+            ["x", "p"],
+            ["F1", "F2", "E"],
+        ),
+        equality_count=equalities.numel(),
+        separation_count=len(separation),
+        upper_count=len(upper_bounds),
+    )
+
+
 def formulate(
     system: System,
     space: DesignSpace,
@@ -172,81 +399,31 @@ def formulate(
 ) -> Formulation:
     """The NLP. With `bound_response`, a parameter `epsilon` bounds F2 / F2_0 from above
     (the epsilon-constraint method of the Pareto front)."""
+    structure = structure_of(system, space, tracking, settings, response, bound_response)
+    shared = template(structure, system.function)
     n, m = system.size, len(tracking.directions)
-    layout = Layout(space.size, m, n, response is not None)
-    design = ca.SX.sym("x", space.size)
-    frequency = ca.SX.sym("f", m)
-    shapes = ca.SX.sym("psi", n, m)
-    response_vars = ca.SX.sym("w", n, 2) if response is not None else ca.SX(n, 0)
-    p = space.parameters(design, system.parameters.nominal)
-    mass, stiffness, damping = system.symbolic(p)
-    s = ca.diag(ca.DM(scaling.dof))
-    mass_s, stiffness_s, damping_s = s @ mass @ s, s @ stiffness @ s, s @ damping @ s
-
-    residuals, normalizations, energies = [], [], []
-    for j in range(m):
-        psi = shapes[:, j]
-        momentum = mass_s @ psi
-        eigenvalue = (TWO_PI * frequency[j]) ** 2
-        residuals.append((stiffness_s @ psi - eigenvalue * momentum) / scaling.omega2)
-        normalizations.append(ca.dot(psi, momentum) - 1)
-        energies.append(psi[tracking.rows[j]] * momentum[tracking.rows[j]])
-    energy = ca.vertcat(*energies)
-    decoupling = m - ca.sum1(energy)
-
-    response_residuals, body_response = [], ca.SX(0)
-    if response is not None:
-        omega2 = (TWO_PI * response.excitation.frequency_hz) ** 2
-        dynamic = stiffness_s - omega2 * mass_s
-        forces = ca.DM(scaling.dof * load_vector(system, response.excitation) / scaling.amplitude)
-        real, imag = response_vars[:, 0], response_vars[:, 1]
-        response_residuals = [
-            (dynamic @ real - damping_s @ imag - forces) / scaling.omega2,
-            (damping_s @ real + dynamic @ imag) / scaling.omega2,
-        ]
-        rows = translation_rows(system, response.body)
-        weights = ca.DM((scaling.dof[rows] * scaling.amplitude) ** 2)
-        body_response = ca.sqrt(ca.dot(weights, real[rows] ** 2 + imag[rows] ** 2))
-
-    separation = [frequency[b] - frequency[a] for a, b in tracking.neighbours()]
-    objective = settings.decoupling_weight * decoupling / scaling.decoupling
-    if response is not None and settings.response_weight > 0:
-        objective += settings.response_weight * body_response / scaling.response
-
-    equalities = ca.vertcat(*residuals, *normalizations, *response_residuals)
-    epsilon = ca.SX.sym("epsilon") if bound_response and response is not None else ca.SX(0, 1)
-    upper_bounds = [body_response / scaling.response - epsilon] if epsilon.numel() else []
-    constraints = ca.vertcat(equalities, *separation, *upper_bounds)
-    n_sep = len(separation)
-    n_upper = len(upper_bounds)
     min_sep = settings.min_separation_hz if settings.min_separation_hz is not None else -np.inf
     band = settings.frequency_band_hz or (0.0, np.inf)
-    x = ca.vertcat(design, frequency, ca.vec(shapes), ca.vec(response_vars))
     n_free = n * m + (2 * n if response is not None else 0)
-    names = _variable_names(system, space, tracking, response is not None)
+    n_eq, n_sep, n_upper = shared.equality_count, shared.separation_count, shared.upper_count
     return Formulation(
         system=system,
         space=space,
         tracking=tracking,
         scaling=scaling,
-        layout=layout,
+        layout=Layout(space.size, m, n, response is not None),
         settings=settings,
         response=response,
-        x=x,
-        parameter=epsilon,
-        objective=objective,
-        constraints=constraints,
-        terms=ca.Function(
-            "terms", [x], [decoupling, body_response, energy], ["x"], ["F1", "F2", "E"]
-        ),
+        structure=structure,
+        template=shared,
+        data_values=data_values(structure, system, space, scaling, settings, response),
         lbx=np.r_[np.zeros(space.size), np.full(m, band[0]), np.full(n_free, -np.inf)],
         ubx=np.r_[np.ones(space.size), np.full(m, band[1]), np.full(n_free, np.inf)],
-        lbg=np.r_[np.zeros(equalities.numel()), np.full(n_sep, min_sep), np.full(n_upper, -np.inf)],
-        ubg=np.r_[np.zeros(equalities.numel()), np.full(n_sep, np.inf), np.zeros(n_upper)],
-        variable_names=names,
+        lbg=np.r_[np.zeros(n_eq), np.full(n_sep, min_sep), np.full(n_upper, -np.inf)],
+        ubg=np.r_[np.zeros(n_eq), np.full(n_sep, np.inf), np.zeros(n_upper)],
+        variable_names=_variable_names(system, space, tracking, response is not None),
         constraint_names=_constraint_names(system, tracking, response is not None)
         + ("body_response_bound",) * n_upper,
-        equality_count=equalities.numel(),
     )
 
 

@@ -24,6 +24,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from .cache import StructureCache
 from .problem import (
     AXES,
     DIRECTIONS,
@@ -209,6 +210,10 @@ class System:
         return self._reduced[key]
 
     @property
+    def topology(self) -> Topology:
+        return topology(self.problem, self.variant)
+
+    @property
     def dof_labels(self) -> tuple[str, ...]:
         return tuple(f"{body}.{direction}" for body, direction in self.dofs)
 
@@ -270,19 +275,49 @@ class System:
         ]
 
 
-def build_system(problem: Problem, variant: str | Variant | None = None) -> System:
-    chosen = variant if isinstance(variant, Variant) else problem.variant(variant)
+@dataclass(frozen=True)
+class Topology:
+    """What fixes the symbolic M, K, D: bodies, elements and free DOFs; no numbers."""
+
+    bodies: tuple[str, ...]
+    elements: tuple[tuple[str, tuple[str, str]], ...]  # (mount name, the bodies it joins)
+    dofs: tuple[tuple[str, str], ...]
+
+
+def topology(problem: Problem, variant: Variant) -> Topology:
+    return Topology(
+        bodies=problem.body_names,
+        elements=tuple((mount.name, mount.connects) for mount in problem.mounts),
+        dofs=variant.free_dofs(problem.body_names),
+    )
+
+
+SYSTEM_FUNCTIONS: StructureCache[ca.Function] = StructureCache(size=64)
+
+
+def system_function(problem: Problem, shape: Topology) -> ca.Function:
+    """`p -> (M, K, D)` of a topology, built once per process: every number is in `p`, so any
+    problem of the same topology shares it."""
+    return SYSTEM_FUNCTIONS.get(shape, lambda: _build_function(problem, shape))
+
+
+def _build_function(problem: Problem, shape: Topology) -> ca.Function:
     parameters = problem_parameters(problem)
-    dofs = chosen.free_dofs(problem.body_names)
     order = _columns(problem)
-    free = [order[body] + DIRECTIONS.index(direction) for body, direction in dofs]
+    free = [order[body] + DIRECTIONS.index(direction) for body, direction in shape.dofs]
     p = ca.SX.sym("p", len(parameters))
     mass, stiffness, damping = assemble_full(problem, parameters, p)
-    function = ca.Function(
-        f"system_{chosen.name}",
+    return ca.Function(
+        "system",
         [p],
         [mass[free, free], stiffness[free, free], damping[free, free]],
         ["p"],
         ["M", "K", "D"],
     )
-    return System(problem, chosen, dofs, parameters, function)
+
+
+def build_system(problem: Problem, variant: str | Variant | None = None) -> System:
+    chosen = variant if isinstance(variant, Variant) else problem.variant(variant)
+    shape = topology(problem, chosen)
+    function = system_function(problem, shape)
+    return System(problem, chosen, shape.dofs, problem_parameters(problem), function)

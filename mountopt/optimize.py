@@ -8,6 +8,7 @@ variable. The frequencies and rates reported are the verified ones.
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
@@ -16,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from . import solvers
+from .cache import StructureCache, clear_all
 from .design import DesignSpace, design_space
 from .errors import InputError
 from .formulation import (
@@ -220,10 +222,27 @@ def prepare(
     )
 
 
+SOLVERS: StructureCache[ca.Function] = StructureCache(size=32)
+
+
 def create_solver(prepared: Prepared) -> ca.Function:
-    return solvers.build(
-        prepared.formulation.nlp(), prepared.settings.solver, prepared.settings.solver_options
+    """The NLP solver of the prepared problem's structure and solver settings.
+
+    Built once per process and kept (the last 32): the problem's numbers are NLP parameters,
+    so another problem of the same structure (topology, design variables, tracked modes)
+    reuses it. Building is mostly CasADi's symbolic Hessian; reuse skips it."""
+    settings = prepared.settings
+    options = json.dumps(settings.solver_options, sort_keys=True, default=repr)
+    key = (prepared.formulation.structure, settings.solver, options)
+    return SOLVERS.get(
+        key,
+        lambda: solvers.build(prepared.formulation.nlp(), settings.solver, settings.solver_options),
     )
+
+
+def clear_caches() -> None:
+    """Forget every built solver, NLP template and system function (for cold timings)."""
+    clear_all()
 
 
 def _bounds(formulation: Formulation, parameter: float | None = None) -> dict[str, np.ndarray]:
@@ -233,9 +252,8 @@ def _bounds(formulation: Formulation, parameter: float | None = None) -> dict[st
         "lbg": formulation.lbg,
         "ubg": formulation.ubg,
     }
-    if formulation.parameter.numel():
-        # No bound on F2 by default; a finite stand-in for inf, which would make g infinite.
-        bounds["p"] = np.array([UNBOUNDED if parameter is None else parameter])
+    # No bound on F2 by default; a finite stand-in for inf, which would make g infinite.
+    bounds["p"] = formulation.parameter_values(UNBOUNDED if parameter is None else parameter)
     return bounds
 
 
@@ -384,21 +402,17 @@ def multi_start(
 ) -> Solution:
     """The nominal start plus `starts` seeded random designs inside the bounds; the best
     verified solution wins. Each start tracks the modes in its own frequency order, unless the
-    file fixes one; solvers are built once per order."""
+    file fixes one. A solver is built once per tracking order and then reused (`create_solver`)."""
     base = prepare(problem, solver)
     rng = np.random.default_rng(seed)
     designs = [base.space.normalized(base.space.initial)]
     designs += [rng.uniform(0.0, 1.0, base.space.size) for _ in range(starts)]
-    cache: dict[tuple[int, ...], tuple[Prepared, ca.Function]] = {}
-    best, objectives, wall, build = None, [], 0.0, 0.0
+    best, objectives, wall, build = None, [], 0.0, base.build_s
     for design in (progress or (lambda items: items))(designs):
-        start_prepared = base if design is designs[0] else prepare(problem, solver, design=design)
-        order = start_prepared.formulation.tracking.order
-        if order not in cache:
-            begin = time.perf_counter()
-            cache[order] = (start_prepared, create_solver(start_prepared))
-            build += time.perf_counter() - begin
-        prepared, nlp_solver = cache[order]
+        prepared = base if design is designs[0] else prepare(problem, solver, design=design)
+        begin = time.perf_counter()
+        nlp_solver = create_solver(prepared)
+        build += time.perf_counter() - begin + (0.0 if prepared is base else prepared.build_s)
         solution = solve(prepared, design, nlp_solver)
         wall += solution.wall_s
         objectives.append(solution.objective if solution.status == "optimal" else None)
@@ -406,11 +420,7 @@ def multi_start(
             best = solution
     assert best is not None
     return replace(
-        best,
-        starts=len(designs),
-        start_objectives=tuple(objectives),
-        wall_s=wall,
-        build_s=base.build_s + build,
+        best, starts=len(designs), start_objectives=tuple(objectives), wall_s=wall, build_s=build
     )
 
 

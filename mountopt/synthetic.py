@@ -168,3 +168,14 @@ def decoupling_problem(
     problem = random_problem(rng, n_bodies=n_bodies, n_mounts=n_mounts, n_bushings=n_bushings)
     size = 6 * n_bodies
     return with_optimization(replace(problem, name=f"random {size} DOF, {n_mounts} mounts"))
+
+
+def scaled_body(problem: Problem, name: str, factor: float) -> Problem:
+    """The problem with one body's mass and inertia scaled: the same structure, other data."""
+    bodies = tuple(
+        replace(b, mass=b.mass * factor, inertia=tuple(i * factor for i in b.inertia))
+        if b.name == name
+        else b
+        for b in problem.bodies
+    )
+    return replace(problem, bodies=bodies)

@@ -16,12 +16,18 @@ ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "benchmarks" / "bench.py"
 METHODS = {
     "mountopt_ipopt",
+    "mountopt_ipopt_cached",
     "mountopt_sqpmethod",
+    "mountopt_sqpmethod_cached",
     "slsqp_fd",
     "differential_evolution",
     "differential_evolution_vectorized",
 }
-TARGETS = {"ipopt_vs_slsqp_fd", "ipopt_vs_differential_evolution", "batch_throughput"}
+TARGETS = {
+    f"{reference}_vs_{baseline}"
+    for reference in ("mountopt_ipopt", "mountopt_ipopt_cached")
+    for baseline in ("slsqp_fd", "differential_evolution")
+} | {"batch_throughput"}
 SECTIONS = (
     "## Targets",
     "## 1. The same problem",
@@ -61,6 +67,10 @@ def test_the_quick_benchmark_writes_json_with_every_section(quick_run):
         assert {"F1", "max_violation", "time", "evaluations", "ratio_to_ipopt"} <= set(result)
         assert {"median", "minimum", "maximum", "runs"} <= set(result["time"])
     assert methods["mountopt_ipopt"]["status"] == "optimal"
+    # Cold runs build their solver; cached ones reuse the one built for the other problem.
+    assert not methods["mountopt_ipopt"]["solver_reused"]
+    assert methods["mountopt_ipopt_cached"]["solver_reused"]
+    assert methods["mountopt_ipopt_cached"]["status"] == "optimal"
     assert {"dof", "mounts", "mountopt_ipopt", "slsqp_fd"} <= set(document["scaling"][0])
     assert {"modes", "solve"} <= set(document["startup"])
     assert {"starts", "best_F1", "per_start_s"} <= set(document["multi_start"])

@@ -41,7 +41,7 @@ def _implicit_derivatives(prepared, design):
     formulation = prepared.formulation
     layout = formulation.layout
     x = formulation.x
-    g = formulation.constraints[: formulation.equality_count]
+    g = formulation.numeric()[1][: formulation.equality_count]
     design_part, rest = x[: layout.n_design], x[layout.n_design :]
     f1 = formulation.terms(x)[0]
     jacobians = ca.Function(

@@ -41,7 +41,7 @@ def test_the_nlp_body_response_is_the_numeric_one_at_the_warm_start(oem):
     prepared = prepare(_with_response_weight(oem, 1.0))
     formulation = prepared.formulation
     x0 = warm_start(formulation, prepared.space.normalized(prepared.space.initial))
-    g = ca.Function("g", [formulation.x], [formulation.constraints])(x0)
+    g = ca.Function("g", [formulation.x], [formulation.numeric()[1]])(x0)
     assert np.abs(np.array(g)[: formulation.equality_count]).max() < 1e-9
     f2_nlp = float(formulation.terms(x0)[1])
     assert 1000 * f2_nlp == pytest.approx(prepared.initial.body_response_mm, rel=1e-9)

@@ -1,0 +1,74 @@
+"""Solvers and NLP templates shared between problems of one structure.
+
+The numbers of a problem are NLP parameters, so a solver built for one problem must solve
+another of the same topology with that problem's data, and a change of structure must get its
+own NLP. The checks use the numeric modal analysis, which shares no code with the template.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from mountopt.formulation import warm_start
+from mountopt.optimize import clear_caches, create_solver, prepare, solve
+from mountopt.synthetic import scaled_body
+
+
+def _heavier(problem):
+    return scaled_body(problem, problem.powertrain, 1.15)
+
+
+def _rotated_first_mount(problem, angle: float = 0.2):
+    c, s = np.cos(angle), np.sin(angle)
+    turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    first = problem.mounts[0]
+    rotation = tuple(map(tuple, np.array(first.rotation) @ turn.T))
+    return replace(problem, mounts=(replace(first, rotation=rotation), *problem.mounts[1:]))
+
+
+def _equality_residual(formulation, x: np.ndarray, data: np.ndarray) -> float:
+    g = ca.Function("g", [formulation.x, formulation.parameter], [formulation.constraints])
+    values = np.r_[data, [0.0] * formulation.epsilon.numel()]
+    return float(np.abs(np.array(g(x, values))[: formulation.equality_count]).max())
+
+
+@pytest.fixture(scope="module")
+def cold_heavier(oem):
+    clear_caches()
+    return solve(prepare(_heavier(oem)))
+
+
+def test_the_template_holds_each_problems_own_data(oem):
+    nominal, heavier = prepare(oem).formulation, prepare(_heavier(oem)).formulation
+    assert nominal.template is heavier.template
+    x0 = warm_start(heavier, heavier.space.normalized(heavier.space.initial))
+    # The warm start comes from the numeric eigh of the heavier problem: the eigen-residuals
+    # vanish with its data and not with the nominal problem's.
+    assert _equality_residual(heavier, x0, heavier.data_values) < 1e-9
+    assert _equality_residual(heavier, x0, nominal.data_values) > 1e-3
+
+
+def test_a_solver_built_for_one_problem_solves_another_of_the_same_topology(oem, cold_heavier):
+    clear_caches()
+    nominal = solve(prepare(oem))
+    prepared = prepare(_heavier(oem))
+    solver = create_solver(prepared)
+    assert solver is create_solver(prepare(oem))
+    warm = solve(prepared, solver=solver)
+    assert nominal.status == warm.status == cold_heavier.status == "optimal"
+    assert abs(warm.optimal.decoupling - nominal.optimal.decoupling) > 1e-4
+    np.testing.assert_allclose(warm.design_values, cold_heavier.design_values, rtol=1e-6)
+    assert warm.optimal.decoupling == pytest.approx(cold_heavier.optimal.decoupling, abs=1e-9)
+
+
+def test_a_structural_zero_that_becomes_nonzero_gets_its_own_nlp(oem):
+    nominal, turned = prepare(oem), prepare(_rotated_first_mount(oem))
+    assert nominal.formulation.structure != turned.formulation.structure
+    assert create_solver(nominal) is not create_solver(turned)
+    formulation = turned.formulation
+    x0 = warm_start(formulation, formulation.space.normalized(formulation.space.initial))
+    assert _equality_residual(formulation, x0, formulation.data_values) < 1e-9
