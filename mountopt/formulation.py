@@ -1,7 +1,10 @@
 """The decoupling NLP: eigenpairs (and harmonic responses) as variables held by residuals.
 
 Everything is pure CasADi SX built from the same `System.function` that the numeric analysis
-evaluates, so the NLP can be exported exactly.
+evaluates, so the NLP can be exported exactly. Every number (nominal values, design bounds,
+scaling, weights, loads) is an NLP parameter: the expressions depend only on the `Structure`,
+so one `Template`, and one solver built on it, serve every problem of that structure.
+`Formulation.numeric` folds a problem's numbers back in, for export.
 
 Variables, each scaled to order 1:
 - the normalized design `x in [0, 1]`;
