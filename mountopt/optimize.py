@@ -194,16 +194,16 @@ def prepare(
     system = build_system(problem, settings.variant)
     space = design_space(settings.variables, system.parameters)
     x_initial = space.normalized(space.initial)
-    start_design = x_initial if design is None else design
-    p_start = space.parameters(start_design, system.parameters.nominal)
+    at_initial = analyse(system, space.parameters(x_initial, system.parameters.nominal))
+    at_start = (
+        at_initial
+        if design is None
+        else analyse(system, space.parameters(design, system.parameters.nominal))
+    )
     tracking, _ = tracking_at(
-        system, analyse(system, p_start), problem.powertrain, mode_order or settings.mode_order
+        system, at_start, problem.powertrain, mode_order or settings.mode_order
     )
-    _, tracked_initial = tracking_at(
-        system,
-        analyse(system, space.parameters(x_initial, system.parameters.nominal)),
-        problem.powertrain,
-    )
+    _, tracked_initial = tracking_at(system, at_initial, problem.powertrain)
     target = _response_target(problem, settings)
     if bound_response and target is None:
         raise InputError(
