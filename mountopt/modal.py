@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-import scipy.linalg
 
 from .instructions import batch_evaluate, instructions
 from .model import System
@@ -77,8 +76,11 @@ def _fix_signs(shapes: np.ndarray) -> np.ndarray:
 def modal_analysis(
     mass: np.ndarray, stiffness: np.ndarray, dof_labels: tuple[str, ...]
 ) -> ModalResult:
-    eigenvalues, shapes = scipy.linalg.eigh(stiffness, mass)
-    shapes = _fix_signs(shapes)
+    # numpy, as LAPACK's sygvd does it (Cholesky of M, then the standard problem): scipy.linalg
+    # would cost every CLI start-up about 0.2 s of imports.
+    standard, back = _standard_form(mass[None], stiffness[None])
+    eigenvalues, vectors = np.linalg.eigh(standard[0])
+    shapes = _fix_signs(back[0] @ vectors)
     return ModalResult(tuple(dof_labels), eigenvalues, shapes, energy_distribution(mass, shapes))
 
 
