@@ -67,6 +67,8 @@ def _ratio_target(
     # The model-evaluation cost at which the baseline's evaluations alone would take
     # `threshold` times mountopt's time (an external FE or MBS run costs far more than ours).
     break_even = threshold * ipopt["time"]["median"] / other["evaluations"]
+    # IPOPT's own work (outside our functions) is a floor no model build or cache removes.
+    floor = ipopt["solver_own"]["median"]
     return {
         "name": f"{reference}_vs_{baseline}",
         "target": f"mountopt IPOPT (build + solve, {REFERENCES[reference]}) >= {threshold:g}x "
@@ -77,9 +79,13 @@ def _ratio_target(
         "objective_as_good": good,
         "baseline_s_per_evaluation": per_evaluation,
         "break_even_s_per_evaluation": break_even,
+        "solver_own_s": floor,
+        "ceiling_ratio": other["time"]["median"] / floor,
         "note": f"{other['evaluations']:,} model evaluations at {1e6 * per_evaluation:.0f} us "
         f"each, overheads included; {threshold:g}x would hold from "
-        f"{_milliseconds(break_even)} ms per evaluation",
+        f"{_milliseconds(break_even)} ms per evaluation. IPOPT's own work alone (MUMPS and its "
+        f"bookkeeping) takes {_milliseconds(floor)} ms, so no build could pass "
+        f"{report_md.ratio(other['time']['median'] / floor)}x",
         "met": bool(ratio >= threshold and good),
     }
 
