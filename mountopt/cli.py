@@ -13,7 +13,7 @@ from pathlib import Path
 
 import click
 
-from . import optimize, outputs, report, solvers
+from . import optimize, outputs, plots, report, solvers
 from .errors import InputError
 from .instructions import UnsupportedOperation
 from .modal import analyse, unheld_directions
@@ -181,9 +181,10 @@ verbose_option = click.option(
 
 
 def _isolated(verbose: bool, function, *args):
-    """Runs a solver job in a child process; its stdout goes to stderr or nowhere."""
+    """Runs a solver job in a child process; its stdout goes to stderr or nowhere. Meanwhile
+    the parent loads matplotlib for the figures it writes next."""
     stdout_to = sys.stderr.fileno() if verbose else os.open(os.devnull, os.O_WRONLY)
-    return solvers.isolated(function, *args, stdout_to=stdout_to)
+    return solvers.isolated(function, *args, stdout_to=stdout_to, meanwhile=plots.preload)
 
 
 def default_out(problem: str) -> Path:

@@ -23,6 +23,11 @@ def _figure_class():
     return Figure
 
 
+def preload() -> None:
+    """Imports matplotlib now, so that a caller can overlap it with other work."""
+    _figure_class()
+
+
 def _subplots(*grid, figsize, squeeze=True):
     figure = _figure_class()(figsize=figsize)
     return figure, figure.subplots(*grid, squeeze=squeeze)

@@ -189,10 +189,16 @@ def _child(connection, function: Callable, args: tuple, stdout_to: int | None) -
         connection.close()
 
 
-def isolated(function: Callable, *args: Any, stdout_to: int | None = None) -> Any:
+def isolated(
+    function: Callable,
+    *args: Any,
+    stdout_to: int | None = None,
+    meanwhile: Callable[[], Any] | None = None,
+) -> Any:
     """Runs `function(*args)` in a forked child, so that a crashing plugin cannot take the
     caller down. Exceptions from the child are re-raised; a dead child raises SolverCrash.
-    `stdout_to` is a file descriptor that takes the child's stdout (solvers print there)."""
+    `stdout_to` is a file descriptor that takes the child's stdout (solvers print there).
+    `meanwhile` runs in the parent while the child works (on the other core)."""
     if "fork" not in multiprocessing.get_all_start_methods():
         return function(*args)
     context = multiprocessing.get_context("fork")
@@ -201,6 +207,8 @@ def isolated(function: Callable, *args: Any, stdout_to: int | None = None) -> An
     child.start()
     sender.close()
     try:
+        if meanwhile is not None:
+            meanwhile()
         message = receiver.recv()
     except EOFError:
         message = None
