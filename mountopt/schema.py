@@ -251,7 +251,12 @@ class ProblemIn(StrictModel):
 # --- YAML reading ---------------------------------------------------------------------------
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
+# libyaml's parser where PyYAML has it (its wheels do): parsing is about 10x faster, which is
+# most of a small command's run time. Both are safe loaders: no arbitrary objects.
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _UniqueKeyLoader(_SAFE_LOADER):  # type: ignore[misc, valid-type]
     """The safe loader, refusing a key given twice in one mapping."""
 
     def construct_mapping(self, node, deep=False):
@@ -287,16 +292,18 @@ def _line_index(node: yaml.Node | None, path: tuple = ()) -> dict[tuple, int]:
 
 
 def read_yaml(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
+    loader = _UniqueKeyLoader(text)
     try:
-        document = yaml.load(
-            text, Loader=_UniqueKeyLoader
-        )  # a SafeLoader subclass: no arbitrary objects
-        lines = _line_index(yaml.compose(text, Loader=yaml.SafeLoader))
+        node = loader.get_single_node()  # one parse gives the values and their lines
+        document = None if node is None else loader.construct_document(node)
+        lines = _line_index(node)
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(error, "problem", None) or str(error)
         raise InputError([f"{source}: YAML syntax error{where}: {problem}"]) from None
+    finally:
+        loader.dispose()
     if not isinstance(document, dict):
         raise InputError(
             [f"{source}: expected a mapping of fields at the top, got {_type_name(document)}"]
