@@ -336,33 +336,37 @@ def _build_template(structure: Structure, function: ca.Function) -> Template:
     for k, index in enumerate(structure.design):
         p[index] = data["design_lower"][k] + design[k] * data["design_span"][k]
     mass, stiffness, damping = function(p)
-    s = ca.diag(data["dof_scale"])
-    mass_s, stiffness_s, damping_s = s @ mass @ s, s @ stiffness @ s, s @ damping @ s
+    # S M S psi is evaluated as s * (M (s * psi)): S is a parameter, and forming S M S would
+    # add n^2 products to the expressions (and to their Hessian).
+    s = data["dof_scale"]
     omega2_ref = data["omega2_ref"]
 
     residuals, normalizations, energies = [], [], []
     for j in range(m):
-        psi = shapes[:, j]
-        momentum = mass_s @ psi
+        phi = s * shapes[:, j]
+        momentum = mass @ phi
         eigenvalue = (TWO_PI * frequency[j]) ** 2
-        residuals.append((stiffness_s @ psi - eigenvalue * momentum) / omega2_ref)
-        normalizations.append(ca.dot(psi, momentum) - 1)
-        energies.append(psi[tracking.rows[j]] * momentum[tracking.rows[j]])
+        residuals.append(s * (stiffness @ phi - eigenvalue * momentum) / omega2_ref)
+        normalizations.append(ca.dot(phi, momentum) - 1)
+        energies.append(phi[tracking.rows[j]] * momentum[tracking.rows[j]])
     energy = ca.vertcat(*energies)
     decoupling = m - ca.sum1(energy)
     objective = data["decoupling_weight"] * decoupling / data["decoupling_0"]
 
     response_residuals, body_response = [], ca.SX(0)
     if rows is not None:
-        dynamic = stiffness_s - data["excitation_omega2"] * mass_s
-        forces = data["dof_scale"] * data["load"] / data["amplitude"]
-        real, imag = response_vars[:, 0], response_vars[:, 1]
+        omega2 = data["excitation_omega2"]
+        real, imag = s * response_vars[:, 0], s * response_vars[:, 1]
+        forces = data["load"] / data["amplitude"]
         response_residuals = [
-            (dynamic @ real - damping_s @ imag - forces) / omega2_ref,
-            (damping_s @ real + dynamic @ imag) / omega2_ref,
+            s * (stiffness @ real - omega2 * (mass @ real) - damping @ imag - forces) / omega2_ref,
+            s * (damping @ real + stiffness @ imag - omega2 * (mass @ imag)) / omega2_ref,
         ]
-        weights = (data["dof_scale"][list(rows)] * data["amplitude"]) ** 2
-        body_response = ca.sqrt(ca.dot(weights, real[list(rows)] ** 2 + imag[list(rows)] ** 2))
+        translation = list(rows)
+        amplitude2 = data["amplitude"] ** 2
+        body_response = ca.sqrt(
+            amplitude2 * ca.sum1(real[translation] ** 2 + imag[translation] ** 2)
+        )
         if structure.response_in_objective:
             objective += data["response_weight"] * body_response / data["response_0"]
 
