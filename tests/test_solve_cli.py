@@ -159,6 +159,12 @@ def test_a_crashing_solver_process_is_reported_not_fatal():
     assert solvers.isolated(sum, [1, 2, 3]) == 6
 
 
+def test_the_parent_works_meanwhile_while_the_child_solves():
+    parent, done = os.getpid(), []
+    child = solvers.isolated(os.getpid, meanwhile=lambda: done.append(os.getpid()))
+    assert child != parent and done == [parent]
+
+
 def test_pareto_writes_the_front(tmp_path):
     result = run_cli("pareto", OEM, "--points", "4", "--out", tmp_path, "--json")
     assert result.returncode == 0, result.stderr
