@@ -16,12 +16,11 @@ V = TypeVar("V")
 
 
 class StructureCache(Generic[V]):
-    """A least-recently-used map of at most `size` entries, with hit and miss counts."""
+    """A least-recently-used map of at most `size` entries, counting its hits."""
 
     def __init__(self, size: int) -> None:
         self.size = size
         self.hits = 0
-        self.misses = 0
         self._entries: OrderedDict[Hashable, V] = OrderedDict()
         _CACHES.append(self)
 
@@ -30,7 +29,6 @@ class StructureCache(Generic[V]):
             self.hits += 1
             self._entries.move_to_end(key)
             return self._entries[key]
-        self.misses += 1
         value = build()
         self._entries[key] = value
         if len(self._entries) > self.size:
@@ -39,9 +37,6 @@ class StructureCache(Generic[V]):
 
     def clear(self) -> None:
         self._entries.clear()
-
-    def __len__(self) -> int:
-        return len(self._entries)
 
 
 _CACHES: list[StructureCache] = []

@@ -155,6 +155,11 @@ def _columns(problem: Problem) -> dict[str, int]:
     return {body.name: 6 * i for i, body in enumerate(problem.bodies)}
 
 
+def _free_indices(problem: Problem, dofs: tuple[tuple[str, str], ...]) -> list[int]:
+    order = _columns(problem)
+    return [order[body] + DIRECTIONS.index(direction) for body, direction in dofs]
+
+
 def element_parts(
     problem: Problem, lookup: _Lookup, name: str, column: dict[str, int], size: int
 ) -> tuple[ca.SX, ca.SX]:
@@ -191,7 +196,7 @@ class System:
 
     problem: Problem
     variant: Variant
-    dofs: tuple[tuple[str, str], ...]
+    topology: Topology
     parameters: ParameterVector
     function: ca.Function
     _reduced: dict = field(default_factory=dict, repr=False, compare=False)
@@ -210,8 +215,8 @@ class System:
         return self._reduced[key]
 
     @property
-    def topology(self) -> Topology:
-        return topology(self.problem, self.variant)
+    def dofs(self) -> tuple[tuple[str, str], ...]:
+        return self.topology.dofs
 
     @property
     def dof_labels(self) -> tuple[str, ...]:
@@ -236,8 +241,7 @@ class System:
     @property
     def free_indices(self) -> list[int]:
         """Positions of the free DOFs among all six coordinates of every body."""
-        order = _columns(self.problem)
-        return [order[body] + DIRECTIONS.index(direction) for body, direction in self.dofs]
+        return _free_indices(self.problem, self.dofs)
 
     @cached_property
     def stiffness_jacobian(self) -> ca.Function:
@@ -303,8 +307,7 @@ def system_function(problem: Problem, shape: Topology) -> ca.Function:
 
 def _build_function(problem: Problem, shape: Topology) -> ca.Function:
     parameters = problem_parameters(problem)
-    order = _columns(problem)
-    free = [order[body] + DIRECTIONS.index(direction) for body, direction in shape.dofs]
+    free = _free_indices(problem, shape.dofs)
     p = ca.SX.sym("p", len(parameters))
     mass, stiffness, damping = assemble_full(problem, parameters, p)
     return ca.Function(
@@ -320,4 +323,4 @@ def build_system(problem: Problem, variant: str | Variant | None = None) -> Syst
     chosen = variant if isinstance(variant, Variant) else problem.variant(variant)
     shape = topology(problem, chosen)
     function = system_function(problem, shape)
-    return System(problem, chosen, shape.dofs, problem_parameters(problem), function)
+    return System(problem, chosen, shape, problem_parameters(problem), function)
