@@ -24,10 +24,17 @@ from typing import Any
 import report_md  # no numpy: it must load after the BLAS thread count is set
 
 ROOT = Path(__file__).resolve().parents[1]
+TARGET_PEER_COLD = 2.0  # oem, cold: at least this much faster than the analytic peer
+TARGET_PEER_CACHED = 3.0
+TARGET_PEER_LARGE_COLD = 2.0  # 96 variables, cold
+LARGE = (2, 16)  # bodies and mounts of the large case: 96 variables on 12 DOF
 TARGET_SLSQP_RATIO = 50.0
 TARGET_DE_RATIO = 1000.0
 TARGET_BATCH_PER_S = 50_000.0
 TARGET_SOLVE_PROCESS_S = 2.0
+TARGET_SOLVE_TO_IMPORTS = 1.25  # the whole solve process against the bare imports and figure
+TARGET_MODES_TO_IMPORTS = 1.3
+TARGET_VERSION_S = 0.1
 TARGET_FRF_TO_COMPARE = 1.5
 SAME_OBJECTIVE = 1e-6  # F1 "at least as good" within this
 
@@ -55,27 +62,27 @@ def _milliseconds(seconds: float) -> str:
     return f"{value:,.0f}" if value >= 10 else f"{value:.2g}"
 
 
-REFERENCES = {"mountopt_ipopt": "cold", "mountopt_ipopt_cached": "solver cached"}
+REFERENCES = {"mountopt": "cold", "mountopt_cached": "solver cached"}
 
 
 def _ratio_target(
     methods: dict[str, Any], baseline: str, label: str, threshold: float, reference: str
 ) -> dict[str, Any]:
-    ipopt, other = methods[reference], methods[baseline]
-    ratio = other["time"]["median"] / ipopt["time"]["median"]
-    good = _as_good(ipopt, other)
+    ours, other = methods[reference], methods[baseline]
+    ratio = other["time"]["median"] / ours["time"]["median"]
+    good = _as_good(ours, other)
     per_evaluation = other["time"]["median"] / other["evaluations"]
     # The model-evaluation cost at which the baseline's evaluations alone would take
     # `threshold` times mountopt's time (an external FE or MBS run costs far more than ours).
-    break_even = threshold * ipopt["time"]["median"] / other["evaluations"]
-    # IPOPT's own work (outside our functions) is a floor no model build or cache removes.
-    floor = ipopt["solver_own"]["median"]
+    break_even = threshold * ours["time"]["median"] / other["evaluations"]
+    # The solver's own work (outside our functions) is a floor no model build or cache removes.
+    floor = ours["solver_own"]["median"]
     return {
         "name": f"{reference}_vs_{baseline}",
-        "target": f"mountopt IPOPT (build + solve, {REFERENCES[reference]}) >= {threshold:g}x "
+        "target": f"mountopt (build + solve, {REFERENCES[reference]}) >= {threshold:g}x "
         f"faster than {label}, objective at least as good",
-        "measured": f"{report_md.ratio(ratio)}x ({1000 * ipopt['time']['median']:.1f} ms vs "
-        f"{other['time']['median']:.3g} s); F1 {ipopt['F1']:.6f} vs {other['F1']:.6f}",
+        "measured": f"{report_md.ratio(ratio)}x ({1000 * ours['time']['median']:.1f} ms vs "
+        f"{other['time']['median']:.3g} s); F1 {ours['F1']:.6f} vs {other['F1']:.6f}",
         "value": ratio,
         "objective_as_good": good,
         "baseline_s_per_evaluation": per_evaluation,
@@ -84,20 +91,136 @@ def _ratio_target(
         "ceiling_ratio": other["time"]["median"] / floor,
         "note": f"{other['evaluations']:,} model evaluations at {1e6 * per_evaluation:.0f} us "
         f"each, overheads included; {threshold:g}x would hold from "
-        f"{_milliseconds(break_even)} ms per evaluation. IPOPT's own work alone (MUMPS and its "
-        f"bookkeeping) takes {_milliseconds(floor)} ms, so no build could pass "
-        f"{report_md.ratio(other['time']['median'] / floor)}x",
+        f"{_milliseconds(break_even)} ms per evaluation. The solver's own work alone (its QPs "
+        f"or linear algebra, and bookkeeping) takes {_milliseconds(floor)} ms, so no build "
+        f"could pass {report_md.ratio(other['time']['median'] / floor)}x",
         "met": bool(ratio >= threshold and good),
+    }
+
+
+def _split(run: dict[str, Any]) -> str:
+    """Where a mountopt run's time goes (ms): prepare, solver creation, the solver call (its
+    own work, the rest in our functions), and the warm start and verification."""
+    prepare, create = run["prepare"]["median"], run["create_solver"]["median"]
+    call, own = run["solver_call"]["median"], run["solver_own"]["median"]
+    rest = run["solve"]["median"] - call
+    return (
+        f"prepare {_milliseconds(prepare)} ms, solver built {_milliseconds(create)} ms, solve "
+        f"{_milliseconds(call)} ms ({_milliseconds(own)} ms the solver's own, "
+        f"{_milliseconds(call - own)} ms our functions, {run['iterations']} iterations), "
+        f"start and verification {_milliseconds(rest)} ms"
+    )
+
+
+def _peer_target(
+    ours: dict[str, Any], peer: dict[str, Any], threshold: float, name: str, what: str
+) -> dict[str, Any]:
+    ratio = peer["time"]["median"] / ours["time"]["median"]
+    good = _as_good(ours, peer)
+    return {
+        "name": name,
+        "target": f"{what}: mountopt >= {threshold:g}x faster than the analytic-gradient peer "
+        "(reduced-space SLSQP, numpy), with the same or a better F1",
+        "measured": f"{ratio:.2f}x ({1000 * ours['time']['median']:.1f} ms vs "
+        f"{1000 * peer['time']['median']:.1f} ms); F1 {ours['F1']:.7f} vs {peer['F1']:.7f}",
+        "value": ratio,
+        "objective_as_good": good,
+        "note": _split(ours) + f"; the peer: {peer['iterations']} iterations",
+        "met": bool(ratio >= threshold and good),
+    }
+
+
+def _large_target(rows: list[dict[str, Any]], exponents: dict[str, float | None]) -> dict:
+    bodies, mounts = LARGE
+    row = next((r for r in rows if (r["bodies"], r["mounts"]) == LARGE), None)
+    shown = ", ".join(
+        f"{name} {value:.2f}" for name, value in exponents.items() if value is not None
+    )
+    if row is None:
+        return {
+            "name": "large_cold_vs_peer",
+            "target": f"{6 * mounts} variables ({mounts} mounts, {6 * bodies} DOF), cold: "
+            f"mountopt >= {TARGET_PEER_LARGE_COLD:g}x faster than the analytic-gradient peer",
+            "measured": "not run (quick)",
+            "value": None,
+            "growth_exponents": exponents,
+            "note": f"growth exponents of time against the number of variables: {shown}",
+            "met": False,
+        }
+    target = _peer_target(
+        row["mountopt"],
+        row["analytic_peer"],
+        TARGET_PEER_LARGE_COLD,
+        "large_cold_vs_peer",
+        f"{row['design_variables']} variables ({mounts} mounts, {row['dof']} DOF), cold",
+    )
+    target["growth_exponents"] = exponents
+    target["note"] += f". Growth exponents b of time ~ n^b over the {row['dof']}-DOF rows: {shown}"
+    return target
+
+
+def _paired_target(
+    paired: dict[str, Any], threshold: float, name: str, what: str, floor: str
+) -> dict[str, Any]:
+    ratio = paired["ratio"]["median"]
+    first, second = (key for key in paired if key != "ratio")
+    ok = all(code == 0 for key in (first, second) for code in paired[key]["exit_codes"])
+    return {
+        "name": name,
+        "target": f"the whole {what} process within {threshold:g}x of {floor}",
+        "measured": f"{ratio:.2f}x, median of paired runs ({paired[first]['time']['median']:.2f} s "
+        f"vs {paired[second]['time']['median']:.2f} s)" + ("" if ok else " (exit code not 0)"),
+        "value": ratio,
+        "met": bool(ratio <= threshold and ok),
     }
 
 
 def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
     methods = document["same_problem"]["methods"]
     batch_rate = document["batch"]["batch_per_s"]
-    solve = document["startup"]["solve"]
+    startup = document["startup"]
+    solve = startup["solve_vs_imports"]["solve"]
     solve_s = solve["time"]["median"]
     solve_ok = all(code == 0 for code in solve["exit_codes"])
+    version_s = startup["version"]["time"]["median"]
+    imports = "a bare `python -c` that imports casadi, pydantic, yaml and click"
     return [
+        _peer_target(
+            methods["mountopt"],
+            methods["analytic_peer"],
+            TARGET_PEER_COLD,
+            "cold_vs_peer",
+            "oem.yaml, cold (build + solve)",
+        ),
+        _peer_target(
+            methods["mountopt_cached"],
+            methods["analytic_peer"],
+            TARGET_PEER_CACHED,
+            "cached_vs_peer",
+            "oem.yaml, solver cached",
+        ),
+        _large_target(document["scaling"], document["growth"]),
+        _paired_target(
+            startup["solve_vs_imports"],
+            TARGET_SOLVE_TO_IMPORTS,
+            "solve_process_vs_imports",
+            "`mountopt solve problems/oem.yaml` (one local start, its figure included)",
+            imports + " and draws a matplotlib (Agg) figure into a PNG",
+        ),
+        _paired_target(
+            startup["modes_vs_imports"],
+            TARGET_MODES_TO_IMPORTS,
+            "modes_process_vs_imports",
+            "`mountopt modes problems/oem.yaml`",
+            imports,
+        ),
+        {
+            "name": "version_process",
+            "target": f"`mountopt --version` process < {TARGET_VERSION_S:g} s",
+            "measured": f"{version_s:.3f} s",
+            "value": version_s,
+            "met": bool(version_s < TARGET_VERSION_S),
+        },
         *(
             _ratio_target(methods, baseline, label, threshold, reference)
             for baseline, label, threshold in (
@@ -120,22 +243,14 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
             "value": solve_s,
             "met": bool(solve_s < TARGET_SOLVE_PROCESS_S and solve_ok),
         },
-        _frf_target(document["startup"]["frf_vs_compare"]),
+        _paired_target(
+            startup["frf_vs_compare"],
+            TARGET_FRF_TO_COMPARE,
+            "frf_process",
+            "`mountopt frf` (3 variants, 491 points, its figures)",
+            "a `mountopt compare` process",
+        ),
     ]
-
-
-def _frf_target(paired: dict[str, Any]) -> dict[str, Any]:
-    ratio = paired["ratio"]["median"]
-    ok = all(code == 0 for name in ("frf", "compare") for code in paired[name]["exit_codes"])
-    return {
-        "name": "frf_process",
-        "target": f"the whole `mountopt frf` process (3 variants, 491 points, its figures) within "
-        f"{TARGET_FRF_TO_COMPARE:g}x of a `mountopt compare` process",
-        "measured": f"{ratio:.2f}x, median of paired runs ({paired['frf']['time']['median']:.2f} s "
-        f"vs {paired['compare']['time']['median']:.2f} s)" + ("" if ok else " (exit code not 0)"),
-        "value": ratio,
-        "met": bool(ratio <= TARGET_FRF_TO_COMPARE and ok),
-    }
 
 
 def run(quick: bool, environment: dict[str, str]) -> dict[str, Any]:
@@ -165,6 +280,12 @@ def run(quick: bool, environment: dict[str, str]) -> dict[str, Any]:
             sections.scaling_comparison(_log) if function is None else function(budget, _log)
         )
         load[key] = os.getloadavg()[0]
+    from sections import growth
+
+    document["growth"] = {
+        name: growth(document["scaling"], name)
+        for name in ("mountopt", "mountopt_cached", "mountopt_full_ipopt", "analytic_peer")
+    }
     _log("start-up of the console script")
     document["startup"] = sections.startup(budget, environment, _log)
     load["startup"] = os.getloadavg()[0]

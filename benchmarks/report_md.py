@@ -5,14 +5,22 @@ from __future__ import annotations
 from typing import Any
 
 METHOD_LABELS = {
-    "mountopt_ipopt": "mountopt, IPOPT (build + solve), cold",
-    "mountopt_ipopt_cached": "mountopt, IPOPT (build + solve), solver cached for the structure",
-    "mountopt_sqpmethod": "mountopt, sqpmethod BFGS (build + solve), cold",
-    "mountopt_sqpmethod_cached": "mountopt, sqpmethod BFGS (build + solve), solver cached",
+    "mountopt": "**mountopt, default** (reduced, exact-Hessian SQP), cold",
+    "mountopt_cached": "**mountopt, default**, solver cached for the structure",
+    "mountopt_reduced_ipopt": "mountopt, reduced, IPOPT, cold",
+    "mountopt_reduced_ipopt_cached": "mountopt, reduced, IPOPT, solver cached",
+    "mountopt_full_ipopt": "mountopt, full space, IPOPT, cold",
+    "mountopt_full_ipopt_disk": "mountopt, full space, IPOPT, solver from the disk cache",
+    "mountopt_full_ipopt_cached": "mountopt, full space, IPOPT, solver cached",
+    "mountopt_full_sqpmethod": "mountopt, full space, sqpmethod BFGS, cold",
+    "mountopt_full_sqpmethod_cached": "mountopt, full space, sqpmethod BFGS, solver cached",
+    "analytic_peer": "**analytic-gradient peer**: reduced-space SLSQP, numpy eigh, exact "
+    "sensitivities",
     "slsqp_fd": "SLSQP + forward differences (Isight/NLPQL emulated)",
     "differential_evolution": "differential evolution",
     "differential_evolution_vectorized": "differential evolution, vectorized (batch eigh)",
 }
+MOUNTOPT = [key for key in METHOD_LABELS if key.startswith("mountopt")]
 
 
 def table(header: list[str], rows: list[list[str]]) -> list[str]:
@@ -70,23 +78,24 @@ def same_problem(section: dict[str, Any]) -> list[str]:
         rows.append(
             [
                 label,
-                f"{r['F1']:.6f}",
+                f"{r['F1']:.7f}",
                 f"{r['max_violation']:.2g}",
                 seconds(r["time"]),
                 str(r["time"]["runs"]),
                 f"{r['evaluations']:,}",
                 str(r["iterations"]),
-                ratio(r["ratio_to_ipopt"]),
-                ratio(r["ratio_to_ipopt_cached"]),
+                ratio(r["ratios"]["peer"]),
+                ratio(r["ratios"]["default"]),
+                ratio(r["ratios"]["default_cached"]),
             ]
         )
     split = []
-    for key in ("mountopt_ipopt", "mountopt_ipopt_cached", "mountopt_sqpmethod"):
+    for key in MOUNTOPT:
         r = section["methods"][key]
         first = r["first_run_in_process_s"]
         split.append(
             [
-                METHOD_LABELS[key].split(" (")[0] + (", cached" if "cached" in key else ", cold"),
+                METHOD_LABELS[key].replace("**", ""),
                 milliseconds(r["prepare"]["median"]),
                 milliseconds(r["create_solver"]["median"]),
                 milliseconds(r["build"]["median"]),
@@ -107,7 +116,7 @@ def same_problem(section: dict[str, Any]) -> list[str]:
         "constraints (band 5-15 Hz on the six tracked engine modes, 1 Hz between neighbours in "
         "the starting order). F1 and the violation (max of band and separation in Hz and of "
         "bounds as a fraction of range) come from our own numeric re-analysis of each returned "
-        "design.",
+        "design. Every run is interleaved with the others in this one process.",
         "",
         *table(
             [
@@ -118,19 +127,20 @@ def same_problem(section: dict[str, Any]) -> list[str]:
                 "runs",
                 "model evaluations",
                 "iterations",
-                "time / IPOPT cold",
-                "time / IPOPT cached",
+                "time / peer",
+                "time / default cold",
+                "time / default cached",
             ],
             rows,
         ),
         "",
         "mountopt's time split (ms, medians); `solve` holds the warm start, the NLP solve and "
         "the verification, `solver call` the NLP solve alone, `solver's own` that call less the "
-        "time in the NLP's functions (IPOPT's linear algebra, MUMPS, and bookkeeping):",
+        "time in the NLP's functions (the solver's QPs or linear algebra, and bookkeeping):",
         "",
         *table(
             [
-                "solver",
+                "configuration",
                 "prepare",
                 "create_solver",
                 "build",
@@ -144,25 +154,32 @@ def same_problem(section: dict[str, Any]) -> list[str]:
             split,
         ),
         "",
-        "- Cold: every cache is cleared before each run, so the solver, with CasADi's "
-        "symbolic Hessian, is built. Cached: a problem of the same structure with other "
-        f"numbers (the engine's mass and inertia x{section['primer_mass_factor']:g}) was "
-        "solved first, untimed, and its solver is reused; the timed run still loads, "
-        "prepares, warm-starts, solves and verifies the oem problem itself. This is what "
-        "every problem after the first of a topology costs in one process: a multi-start, "
-        "a DOE of loads or masses, a Pareto front, a script that loops over variants.",
-        "- `time / IPOPT cold` and `cached` divide by the median build + solve of those two "
-        "IPOPT rows.",
-        "- mountopt's evaluations are CasADi's counts of f, g, grad f, jac g and Hessian calls "
-        "(sqpmethod: fg and jac fg); "
-        "a baseline's are numeric modal analyses (one per distinct design, which gives the "
-        "objective and every constraint, as one simulation run does in Isight).",
+        "- **Default**: the reduced transcription (the 18 design variables are the NLP; the "
+        "tracked eigenpairs come from numpy's eigh at each design, with exact derivatives by "
+        "modal expansion and the exact Hessian assembled from the eigen-residuals' block "
+        "structure) and the `sqp` preset (CasADi's sqpmethod with that exact Hessian and "
+        "qpOASES). Full space: the eigenpairs as NLP variables held by residuals, CasADi's "
+        "symbolic Hessian (the NLP `export` writes).",
+        "- Cold: every cache is cleared before each run, the disk cache too, so everything is "
+        "built: the system function, the NLP and its solver. Cached: a problem of the same "
+        "structure with other numbers (the engine's mass and inertia "
+        f"x{section['primer_mass_factor']:g}) was solved first, untimed, and its solver is "
+        "reused; the timed run still prepares, warm-starts, solves and verifies the oem problem "
+        "itself. This is what every problem after the first of a topology costs in one process "
+        "(a multi-start, a DOE, a Pareto front). Disk: that problem was solved in an earlier "
+        "process (the memory cleared, the disk cache kept).",
+        "- The analytic peer (`benchmarks/analytic_peer.py`) is what a skilled engineer would "
+        "write without CasADi: SciPy SLSQP on the normalized design alone, M factorized once, "
+        "one hand-assembled K and one `numpy.linalg.eigh` per evaluation, df/dp = phi' dK/dp "
+        "phi / (8 pi^2 f) and the shapes' derivatives by modal expansion, dK/dp written by hand "
+        "(checked against CasADi's in its tests), modes followed by MAC; ftol 1e-9. Its time "
+        "starts from a prepared system (untimed) and includes building its hand model.",
+        "- mountopt's evaluations are CasADi's counts of f, g, their derivatives and Hessian "
+        "calls; a baseline's are numeric modal analyses (one per distinct design).",
         "- SLSQP-FD: SciPy SLSQP on x in [0, 1]^18, forward differences with step 0.1 % of "
         "max(1, |x|) (backward at the upper bound), at most 40 iterations, ftol 1e-6 "
         "(Isight's NLPQL defaults). Each analysis is M and K from the CasADi model reduced to "
-        "the design parameters, `scipy.linalg.eigh` and mountopt's mode assignment: as cheap "
-        "as we could make it. A baseline's time starts from a prepared system (untimed) and "
-        "includes building that reduced function.",
+        "the design parameters, `scipy.linalg.eigh` and mountopt's mode assignment.",
         f"- Differential evolution: SciPy, seed {de['seed']}, {de['max_generations']} "
         f"generations at most, popsize {de['popsize']} ({de['members']} members), constraints "
         "as a NonlinearConstraint, no polishing. The vectorized run analyses each generation "
@@ -200,57 +217,68 @@ def scaling_comparison(rows: dict[str, Any]) -> list[str]:
     ]
 
 
-def scaling(rows: list[dict[str, Any]]) -> list[str]:
+def scaling(rows: list[dict[str, Any]], growth: dict[str, float | None]) -> list[str]:
     body = []
     for r in rows:
-        ipopt, slsqp = r["mountopt_ipopt"], r["slsqp_fd"]
+        default, cached = r["mountopt"], r["mountopt_cached"]
+        full, full_cached = r["mountopt_full_ipopt"], r["mountopt_full_ipopt_cached"]
+        peer, slsqp = r["analytic_peer"], r["slsqp_fd"]
         body.append(
             [
                 str(r["dof"]),
                 str(r["mounts"]),
                 str(r["design_variables"]),
-                f"{ipopt['nlp']['variables']} x {ipopt['nlp']['constraints']}",
-                milliseconds(ipopt["build"]["median"]),
-                milliseconds(ipopt["solve"]["median"]),
-                str(ipopt["iterations"]),
-                f"{r['initial_F1']:.4f} -> {ipopt['F1']:.4f}",
-                ipopt["status"],
+                milliseconds(default["time"]["median"]),
+                milliseconds(cached["time"]["median"]),
+                str(default["iterations"]),
+                f"{default['F1']:.4f} {default['status']}",
+                milliseconds(full["time"]["median"]),
+                milliseconds(full_cached["time"]["median"]),
+                f"{full['F1']:.4f} {full['status']}",
+                milliseconds(peer["time"]["median"]),
+                str(peer["iterations"]),
+                f"{peer['F1']:.4f}",
                 milliseconds(slsqp["time"]["median"]),
-                f"{slsqp['evaluations']:,}",
-                str(slsqp["iterations"]),
                 f"{slsqp['F1']:.4f}",
-                f"{slsqp['max_violation']:.2g}",
-                ratio(slsqp["time"]["median"] / ipopt["time"]["median"]),
+                ratio(peer["time"]["median"] / default["time"]["median"]),
+                ratio(peer["time"]["median"] / cached["time"]["median"]),
             ]
         )
+    exponents = ", ".join(f"{k} {v:.2f}" for k, v in growth.items() if v is not None)
     return [
         "## 2. Cost against problem size",
         "",
         "Seeded random systems from `mountopt.synthetic` (engine on ground: 6 DOF; engine and "
         "car body: 12; engine, subframe and car body: 18), randomly oriented elements. Design: "
         "every engine mount's position (+-10 mm) and stiffness (+-30 %); band [0.5 f_min, "
-        "2 f_max] of the start, separation 1 Hz or half the start's smallest gap.",
+        "2 f_max] of the start, separation 1 Hz or half the start's smallest gap. Times in ms "
+        "(build + solve, verified), medians; F1 from our re-analysis.",
         "",
         *table(
             [
                 "DOF",
                 "mounts",
                 "variables",
-                "NLP size",
-                "IPOPT build (ms)",
-                "IPOPT solve (ms)",
-                "IPOPT iter",
-                "IPOPT F1",
-                "status",
-                "SLSQP-FD (ms)",
-                "SLSQP evals",
-                "SLSQP iter",
-                "SLSQP F1",
-                "SLSQP violation",
-                "SLSQP / IPOPT",
+                "default cold",
+                "default cached",
+                "iter",
+                "default F1",
+                "full IPOPT cold",
+                "full IPOPT cached",
+                "full F1",
+                "peer",
+                "peer iter",
+                "peer F1",
+                "SLSQP-FD",
+                "SLSQP-FD F1",
+                "peer / default cold",
+                "peer / default cached",
             ],
             body,
         ),
+        "",
+        f"Growth exponents b of time ~ n^b against the number of variables n, over the 12-DOF "
+        f"rows (least squares on logarithms): {exponents}.",
         "",
     ]
 
@@ -336,7 +364,7 @@ def render(document: dict[str, Any]) -> str:
         *targets(document),
         *same_problem(document["same_problem"]),
         *scaling_comparison(document["scaled_vs_unscaled"]),
-        *scaling(document["scaling"]),
+        *scaling(document["scaling"], document.get("growth", {})),
         *throughput(document["batch"], document["multi_start"]),
         *startup(document["startup"]),
         "## Reproduce",

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
+from analytic_peer import analytic_slsqp
 from baselines import BaselineRun, evolution, slsqp_fd
 from common import Timing, check, repeat, timed
 
@@ -48,8 +49,9 @@ class Budget:
     de_population: int = 15  # SciPy's popsize: members = popsize * variables
     de_scalar_repeats: int = 2
     de_vector_repeats: int = 3
-    scaling_grid: tuple[tuple[int, int], ...] = tuple(
-        (bodies, mounts) for bodies in (1, 2, 3) for mounts in (3, 4, 6, 8)
+    scaling_grid: tuple[tuple[int, int], ...] = (
+        *((bodies, mounts) for bodies in (1, 2, 3) for mounts in (3, 4, 6, 8)),
+        (2, 16),  # 96 variables on 12 DOF: the large case of the targets
     )
     scaling_repeats: int = 3
     batch_designs: int = 100_000
@@ -64,7 +66,7 @@ QUICK = Budget(
     de_generations=3,
     de_population=5,
     de_vector_repeats=1,
-    scaling_grid=((1, 3), (3, 3)),
+    scaling_grid=((1, 3), (2, 3), (2, 4)),
     scaling_repeats=1,
     batch_designs=4_000,
     loop_designs=200,
@@ -97,16 +99,27 @@ class MountoptRun:
         return self.build_s + self.solve_s
 
 
-def run_mountopt(problem: Problem, solver: str, primer: Problem | None = None) -> MountoptRun:
-    """From the Problem to a verified Solution: prepare, create_solver, solve; each timed.
+@dataclass(frozen=True)
+class Configuration:
+    """How mountopt runs: solver and transcription (None: the defaults), and what it may
+    reuse. Cold: nothing (every cache cleared, the disk's too). Cached: the solver built for
+    the primer, a problem of the same structure with other numbers, in this process. Disk:
+    the primer solved in an earlier process (memory cleared, the disk cache kept)."""
 
-    Cold: every cache is cleared first, so the solver is built. With a `primer` (a problem of
-    the same structure with other numbers), that one is solved first, untimed, and its
-    solver is reused: what a second problem of a topology costs in one process."""
+    solver: str | None
+    transcription: str | None
+    reuse: str = "cold"  # "cold", "cached" or "disk"
+
+
+def run_mountopt(problem: Problem, configuration: Configuration, primer: Problem) -> MountoptRun:
+    """From the Problem to a verified Solution: prepare, create_solver, solve; each timed."""
+    solver, transcription = configuration.solver, configuration.transcription
     clear_caches()
-    if primer is not None:
-        solve(prepare(primer, solver))
-    prepare_s, prepared = timed(lambda: prepare(problem, solver))
+    if configuration.reuse != "cold":
+        solve(prepare(primer, solver, transcription=transcription))
+    if configuration.reuse == "disk":
+        clear_caches(memory_only=True)
+    prepare_s, prepared = timed(lambda: prepare(problem, solver, transcription=transcription))
     hits = SOLVERS.hits
     create_s, function = timed(lambda: create_solver(prepared))
     solve_s, solution = timed(lambda: solve(prepared, solver=function))
@@ -120,6 +133,20 @@ def run_mountopt(problem: Problem, solver: str, primer: Problem | None = None) -
         SOLVERS.hits > hits,
         evaluation_seconds(function),
     )
+
+
+DEFAULT = Configuration(None, None)
+CONFIGURATIONS = {  # the default first: every ratio refers to it
+    "mountopt": DEFAULT,
+    "mountopt_cached": replace(DEFAULT, reuse="cached"),
+    "mountopt_reduced_ipopt": Configuration("ipopt", "reduced"),
+    "mountopt_reduced_ipopt_cached": Configuration("ipopt", "reduced", "cached"),
+    "mountopt_full_ipopt": Configuration("ipopt", "full"),
+    "mountopt_full_ipopt_disk": Configuration("ipopt", "full", "disk"),
+    "mountopt_full_ipopt_cached": Configuration("ipopt", "full", "cached"),
+    "mountopt_full_sqpmethod": Configuration("sqpmethod", "full"),
+    "mountopt_full_sqpmethod_cached": Configuration("sqpmethod", "full", "cached"),
+}
 
 
 def nlp_evaluations(function: Any) -> int:
@@ -158,6 +185,8 @@ def mountopt_summary(runs: list[MountoptRun]) -> dict[str, Any]:
         "solver_own": Timing.of([r.solution.wall_s - r.evaluation_s for r in runs]).as_dict(),
         "iterations": solution.iterations,
         "evaluations": last.evaluations,
+        "solver": last.prepared.settings.solver.name,
+        "transcription": last.prepared.settings.solver.transcription,
         "solver_reused": all(r.solver_reused for r in runs),
         "solution_evaluations": solution.evaluations,
         "status": solution.status,
@@ -197,41 +226,47 @@ def baseline_summary(prepared: Prepared, timing: Timing, runs: list[BaselineRun]
 
 
 def same_problem(budget: Budget, log: Callable[[str], None]) -> dict[str, Any]:
-    """oem.yaml: mountopt (IPOPT, sqpmethod) and the emulated workflows, interleaved."""
+    """oem.yaml: mountopt's configurations, the analytic peer and the emulated workflows,
+    interleaved in one process."""
     from mountopt.schema import load_problem
 
     problem = load_problem(OEM)
     primer = scaled_body(problem, problem.powertrain, PRIMER_MASS_FACTOR)
-    variants = {
-        "mountopt_ipopt": ("ipopt", None),
-        "mountopt_ipopt_cached": ("ipopt", primer),
-        "mountopt_sqpmethod": ("sqpmethod", None),
-        "mountopt_sqpmethod_cached": ("sqpmethod", primer),
+    first = {
+        name: timed(lambda c=configuration: run_mountopt(problem, c, primer))[0]
+        for name, configuration in CONFIGURATIONS.items()
+        if configuration.reuse == "cold"
     }
-    first = {s: timed(lambda s=s: run_mountopt(problem, s))[0] for s in ("ipopt", "sqpmethod")}
     prepared = prepare(problem)
     slsqp_fd(prepared)  # warm-up, as the mountopt runs had theirs
-    runs: dict[str, list] = {name: [] for name in (*variants, "slsqp")}
-    slsqp_times: list[float] = []
+    analytic_slsqp(prepared)
+    runs: dict[str, list] = {name: [] for name in CONFIGURATIONS}
+    baselines = {"analytic_peer": analytic_slsqp, "slsqp_fd": slsqp_fd}
+    baseline_runs: dict[str, list] = {name: [] for name in baselines}
+    baseline_times: dict[str, list[float]] = {name: [] for name in baselines}
     for k in range(budget.repeats):
         log(f"  oem repetition {k + 1}/{budget.repeats}")
-        for name, (solver, primed_by) in variants.items():
-            runs[name].append(run_mountopt(problem, solver, primed_by))
-        timing, baseline = time_baseline(problem, slsqp_fd, 1)
-        slsqp_times.append(timing.median)
-        runs["slsqp"] += baseline
+        for name, configuration in CONFIGURATIONS.items():
+            runs[name].append(run_mountopt(problem, configuration, primer))
+        for name, method in baselines.items():
+            timing, baseline = time_baseline(problem, method, 1)
+            baseline_times[name].append(timing.median)
+            baseline_runs[name] += baseline
     methods = {
-        name: mountopt_summary(runs[name])
-        | {"first_run_in_process_s": first[solver] if primed_by is None else None}
-        for name, (solver, primed_by) in variants.items()
+        name: mountopt_summary(runs[name]) | {"first_run_in_process_s": first.get(name)}
+        for name in CONFIGURATIONS
     }
-    methods["slsqp_fd"] = baseline_summary(prepared, Timing.of(slsqp_times), runs["slsqp"])
+    for name in baselines:
+        timing = Timing.of(baseline_times[name])
+        methods[name] = baseline_summary(prepared, timing, baseline_runs[name])
     methods.update(differential_evolution_runs(problem, prepared, budget, log))
-    cold = methods["mountopt_ipopt"]["time"]["median"]
-    cached = methods["mountopt_ipopt_cached"]["time"]["median"]
+    references = {
+        "default": methods["mountopt"]["time"]["median"],
+        "default_cached": methods["mountopt_cached"]["time"]["median"],
+        "peer": methods["analytic_peer"]["time"]["median"],
+    }
     for result in methods.values():
-        result["ratio_to_ipopt"] = result["time"]["median"] / cold
-        result["ratio_to_ipopt_cached"] = result["time"]["median"] / cached
+        result["ratios"] = {k: result["time"]["median"] / v for k, v in references.items()}
     return {
         "problem": str(OEM.relative_to(ROOT)),
         "initial_F1": float(prepared.initial.decoupling),
@@ -287,7 +322,7 @@ def scaling_comparison(log: Callable[[str], None]) -> dict[str, Any]:
     for solver in ("ipopt", "sqpmethod"):
         for label, transform in (("scaled", lambda p: p), ("unscaled", unscaled)):
             log(f"  {solver}, {label}")
-            prepared = transform(prepare(problem, solver))
+            prepared = transform(prepare(problem, solver, transcription="full"))
             function = create_solver(prepared)
             elapsed, solution = timed(lambda p=prepared, f=function: solve(p, solver=f))
             rows[f"{solver}_{label}"] = {
@@ -303,29 +338,55 @@ def scaling_comparison(log: Callable[[str], None]) -> dict[str, Any]:
 # --- cost against problem size ------------------------------------------------------------
 
 
+SCALING_CONFIGURATIONS = {
+    name: CONFIGURATIONS[name]
+    for name in ("mountopt", "mountopt_cached", "mountopt_full_ipopt", "mountopt_full_ipopt_cached")
+}
+
+
 def scaling(budget: Budget, log: Callable[[str], None]) -> list[dict[str, Any]]:
     rows = []
     for bodies, mounts in budget.scaling_grid:
         problem = decoupling_problem(seed=100 * bodies + mounts, n_bodies=bodies, n_mounts=mounts)
+        primer = scaled_body(problem, problem.powertrain, PRIMER_MASS_FACTOR)
         log(f"  {problem.name}")
-        runs = [run_mountopt(problem, "ipopt") for _ in range(budget.scaling_repeats)]
-        prepared = runs[-1].prepared
-        timing, baseline = time_baseline(problem, slsqp_fd, budget.scaling_repeats)
-        ipopt = mountopt_summary(runs)
+        results = {
+            name: mountopt_summary(
+                [run_mountopt(problem, c, primer) for _ in range(budget.scaling_repeats)]
+            )
+            for name, c in SCALING_CONFIGURATIONS.items()
+        }
+        prepared = prepare(problem)
+        baselines = {}
+        for name, method in (("analytic_peer", analytic_slsqp), ("slsqp_fd", slsqp_fd)):
+            timing, baseline = time_baseline(problem, method, budget.scaling_repeats)
+            baselines[name] = baseline_summary(prepared, timing, baseline)
         rows.append(
             {
                 "problem": problem.name,
+                "bodies": bodies,
                 "dof": prepared.system.size,
                 "mounts": mounts,
                 "design_variables": prepared.space.size,
                 "initial_F1": float(prepared.initial.decoupling),
                 "band_hz": _band(prepared),
                 "min_separation_hz": _separation(prepared),
-                "mountopt_ipopt": ipopt,
-                "slsqp_fd": baseline_summary(prepared, timing, baseline),
+                **results,
+                **baselines,
             }
         )
     return rows
+
+
+def growth(rows: list[dict[str, Any]], method: str, dof: int = 12) -> float | None:
+    """The exponent b of time ~ a n^b (n design variables), least squares on logarithms, over
+    the rows of `dof` DOF."""
+    chosen = [r for r in rows if r["dof"] == dof and method in r]
+    if len(chosen) < 2:
+        return None
+    n = np.log([r["design_variables"] for r in chosen])
+    t = np.log([r[method]["time"]["median"] for r in chosen])
+    return float(np.polyfit(n, t, 1)[0])
 
 
 # --- batch modal analysis -----------------------------------------------------------------
@@ -439,6 +500,10 @@ def command_times(
     return {"time": Timing.of(times).as_dict(), "exit_codes": codes, "error": error}
 
 
+def _quoted(part: str) -> str:
+    return f'"{part}"' if " " in part else part
+
+
 def paired_times(
     commands: dict[str, list[str]], repeats: int, environment: dict[str, str]
 ) -> dict[str, Any]:
@@ -453,7 +518,7 @@ def paired_times(
     result: dict[str, Any] = {
         name: {
             "command": " ".join(
-                Path(command[0]).name if k == 0 else part for k, part in enumerate(command)
+                Path(command[0]).name if k == 0 else _quoted(part) for k, part in enumerate(command)
             ),
             "time": Timing.of([r[0] for r in done]).as_dict(),
             "exit_codes": [r[1] for r in done],
@@ -464,25 +529,35 @@ def paired_times(
     return result
 
 
+# What a bare process of the same libraries costs: the floor of a command's process.
+IMPORTS = "import casadi, pydantic, yaml, click"
+FIGURE = (
+    "; import io; from matplotlib.figure import Figure; figure = Figure(); "
+    "figure.subplots().bar([0, 1], [1, 2]); figure.savefig(io.BytesIO(), format='png')"
+)
+
+
 def startup(budget: Budget, environment: dict[str, str], log: Callable[[str], None]) -> dict:
-    """Whole-process wall time of the console script, as a user waits for it."""
+    """Whole-process wall time of the console script, as a user waits for it, each command
+    paired with the bare process of what it imports (A B A B ...)."""
     problem = str(OEM.relative_to(ROOT))
+    script, python = str(CONSOLE_SCRIPT), sys.executable
+    results = {}
     with tempfile.TemporaryDirectory() as folder:
-        commands = {
-            "version": ["--version"],
-            "modes": ["modes", problem],
-            "solve": ["solve", problem, "--out", os.path.join(folder, "oem")],
-        }
-        results = {}
-        for name, arguments in commands.items():
-            log(f"  mountopt {' '.join(arguments[:2])} ({budget.startup_repeats} runs)")
-            results[name] = {"command": "mountopt " + " ".join(arguments)} | command_times(
-                arguments, budget.startup_repeats, environment
-            )
-        log(f"  mountopt frf against mountopt compare, paired ({budget.startup_repeats} pairs)")
-        script = str(CONSOLE_SCRIPT)
-        results["frf_vs_compare"] = paired_times(
-            {
+        log(f"  mountopt --version ({budget.startup_repeats} runs)")
+        results["version"] = {"command": "mountopt --version"} | command_times(
+            ["--version"], budget.startup_repeats, environment
+        )
+        pairs = {
+            "solve_vs_imports": {
+                "solve": [script, "solve", problem, "--out", os.path.join(folder, "oem")],
+                "imports_and_figure": [python, "-c", IMPORTS + FIGURE],
+            },
+            "modes_vs_imports": {
+                "modes": [script, "modes", problem],
+                "imports": [python, "-c", IMPORTS],
+            },
+            "frf_vs_compare": {
                 "frf": [
                     script,
                     "frf",
@@ -496,10 +571,11 @@ def startup(budget: Budget, environment: dict[str, str], log: Callable[[str], No
                 ],
                 "compare": [script, "compare", problem, "--out", folder],
             },
-            budget.startup_repeats,
-            environment,
-        )
-    results["solve"]["command"] = f"mountopt solve {problem} --out <tmp>"
+        }
+        for name, commands in pairs.items():
+            log(f"  {' against '.join(commands)}, paired ({budget.startup_repeats} pairs)")
+            results[name] = paired_times(commands, budget.startup_repeats, environment)
+    results["solve_vs_imports"]["solve"]["command"] = f"mountopt solve {problem} --out <tmp>"
     return results
 
 

@@ -15,19 +15,33 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "benchmarks" / "bench.py"
 METHODS = {
-    "mountopt_ipopt",
-    "mountopt_ipopt_cached",
-    "mountopt_sqpmethod",
-    "mountopt_sqpmethod_cached",
+    "mountopt",
+    "mountopt_cached",
+    "mountopt_reduced_ipopt",
+    "mountopt_reduced_ipopt_cached",
+    "mountopt_full_ipopt",
+    "mountopt_full_ipopt_disk",
+    "mountopt_full_ipopt_cached",
+    "mountopt_full_sqpmethod",
+    "mountopt_full_sqpmethod_cached",
+    "analytic_peer",
     "slsqp_fd",
     "differential_evolution",
     "differential_evolution_vectorized",
 }
 TARGETS = {
     f"{reference}_vs_{baseline}"
-    for reference in ("mountopt_ipopt", "mountopt_ipopt_cached")
+    for reference in ("mountopt", "mountopt_cached")
     for baseline in ("slsqp_fd", "differential_evolution")
-} | {"batch_throughput"}
+} | {
+    "batch_throughput",
+    "cold_vs_peer",
+    "cached_vs_peer",
+    "large_cold_vs_peer",
+    "solve_process_vs_imports",
+    "modes_process_vs_imports",
+    "version_process",
+}
 SECTIONS = (
     "## Targets",
     "## 1. The same problem",
@@ -64,18 +78,25 @@ def test_the_quick_benchmark_writes_json_with_every_section(quick_run):
     methods = document["same_problem"]["methods"]
     assert set(methods) == METHODS
     for result in methods.values():
-        assert {"F1", "max_violation", "time", "evaluations", "ratio_to_ipopt"} <= set(result)
+        assert {"F1", "max_violation", "time", "evaluations", "ratios"} <= set(result)
         assert {"median", "minimum", "maximum", "runs"} <= set(result["time"])
-    assert methods["mountopt_ipopt"]["status"] == "optimal"
+    for name in ("mountopt", "mountopt_full_ipopt", "analytic_peer"):
+        assert methods[name]["status"] in ("optimal", "success"), name
+    assert methods["mountopt"]["transcription"] == "reduced"
+    assert methods["mountopt_full_ipopt"]["transcription"] == "full"
     # Cold runs build their solver; cached ones reuse the one built for the other problem.
-    assert not methods["mountopt_ipopt"]["solver_reused"]
-    assert methods["mountopt_ipopt_cached"]["solver_reused"]
-    assert methods["mountopt_ipopt_cached"]["status"] == "optimal"
-    assert {"dof", "mounts", "mountopt_ipopt", "slsqp_fd"} <= set(document["scaling"][0])
-    assert {"modes", "solve"} <= set(document["startup"])
+    for cold in ("mountopt", "mountopt_full_ipopt", "mountopt_full_ipopt_disk"):
+        assert not methods[cold]["solver_reused"]
+    assert methods["mountopt_cached"]["solver_reused"]
+    assert methods["mountopt_full_ipopt_cached"]["solver_reused"]
+    assert methods["mountopt_cached"]["status"] == "optimal"
+    row = document["scaling"][0]
+    assert {"dof", "mounts", "mountopt", "mountopt_cached", "analytic_peer", "slsqp_fd"} <= set(row)
+    assert {"version", "solve_vs_imports", "modes_vs_imports"} <= set(document["startup"])
     assert {"starts", "best_F1", "per_start_s"} <= set(document["multi_start"])
     names = {t["name"] for t in document["targets"]}
     assert TARGETS | {"solve_process", "frf_process"} == names
+    assert "growth" in document
     assert all(isinstance(t["met"], bool) for t in document["targets"])
 
 
