@@ -36,6 +36,9 @@ from .transcription.nlp import Nlp
 AGREEMENT_TOLERANCE = 1e-6  # NLP eigenpairs vs. the numeric analysis (Hz relative; rates)
 VIOLATION_TOLERANCE = 1e-6  # in each criterion's unit; fraction of range for design bounds
 EPSILON = "body_response.epsilon"  # the Pareto front's bound on F2 / F2_0
+# The front's last bound sits this far (relative) above the least F2: at the least F2 exactly,
+# the feasible set is one point and its constraint is degenerate, where SQP steps stall.
+LAST_MARGIN = 1e-6
 # The transcription when neither the caller nor the file chooses one, and the solver of each
 # when none is named: the fastest by measurement (results/bench.md): exact-Hessian SQP on the
 # design alone; IPOPT where the eigenpairs are variables.
@@ -89,6 +92,7 @@ class Solution:
     starts: int = 1
     start_objectives: tuple[float | None, ...] = ()
     x: np.ndarray | None = field(default=None, repr=False)
+    transcription: str = Kind.FULL.value  # the transcription the solver ran
 
 
 @dataclass(frozen=True)
@@ -154,12 +158,12 @@ def resolve_settings(settings: Optimization, chosen: str | None = None) -> Optim
     error naming the field."""
     solver = settings.solver
     asked = chosen or solver.transcription
+    field = "transcription" if chosen else "optimization.solver.transcription"  # CLI: the flag
     try:
         kind = DEFAULT_TRANSCRIPTION if asked is None else Kind(asked)
     except ValueError:
         known = ", ".join(k.value for k in Kind)
-        message = f"optimization.solver.transcription: unknown '{asked}' (known: {known})"
-        raise InputError([message]) from None
+        raise InputError([f"{field}: unknown '{asked}' (known: {known})"]) from None
     name = solver.name or DEFAULT_SOLVERS[kind]
     plugin, _ = solvers.resolve(name, solver.options, "optimization.solver.name")
     if kind is Kind.REDUCED and not reduced.supported(plugin):
@@ -167,8 +171,8 @@ def resolve_settings(settings: Optimization, chosen: str | None = None) -> Optim
             supported = ", ".join(reduced.PLUGIN_OPTIONS)
             raise InputError(
                 [
-                    f"optimization.solver.transcription: the reduced transcription runs with "
-                    f"{supported}, not {name}; use the full one"
+                    f"{field}: the reduced transcription runs with {supported}, not {name}; "
+                    "use the full one"
                 ]
             )
         kind = Kind.FULL
@@ -294,7 +298,12 @@ def verify(
     nlp = nlp or transcription.nlp
     if run.x is None:
         design = space.normalized(space.initial)
-        message = run.message or f"{run.solver} failed"
+        message = "; ".join(
+            [
+                run.message or f"{run.solver} failed",
+                *_hints(prepared.settings, len(prepared.tracking)),
+            ]
+        )
         return _solution(prepared, run, design, prepared.initial, build_s, run.status, message)
     design, frequencies, shapes = transcription.unpack(run.x, nlp.p0)
     verified, analysis = assess(prepared, design, shapes)
@@ -345,6 +354,7 @@ def _solution(
         optimal=verified,
         max_violation=verified.violation if violation is None else violation,
         x=run.x,
+        transcription=prepared.settings.solver.transcription,
     )
 
 
@@ -459,9 +469,9 @@ def pareto_front(
     front: Prepared | None = None,
 ) -> ParetoFront:
     """The epsilon-constraint method: min F1 s.t. F2 / F2_0 <= epsilon, for epsilon evenly
-    spaced between the F2 of the min-F1 design and the least F2, each solve warm-started from
-    the one before. `front` is `prepare(problem, solver, bound_response=True,
-    transcription=transcription)` if the caller has it."""
+    spaced between the F2 of the min-F1 design and the least F2 (the last 1e-6 above it),
+    each solve warm-started from the one before. `front` is `prepare(problem, solver,
+    bound_response=True, transcription=transcription)` if the caller has it."""
     front = front or prepare(problem, solver, bound_response=True, transcription=transcription)
     transcription = front.settings.solver.transcription
     nlp_solver = create_solver(front)
@@ -479,7 +489,7 @@ def pareto_front(
         raise InputError(["optimization.objective.body_response: no body response to bound"])
     high = first.optimal.body_response_mm / scale_mm
     low = minimum.optimal.body_response_mm / scale_mm
-    epsilons = [np.inf, *np.linspace(high, low, max(points - 1, 1) + 1)[1:]]
+    epsilons = [np.inf, *np.linspace(high, low * (1 + LAST_MARGIN), max(points - 1, 1) + 1)[1:]]
     solutions, x = [first], first.x
     for epsilon in (progress or (lambda items: items))(epsilons[1:]):
         solution = solve(front, solver=nlp_solver, x0=x, parameter=float(epsilon))

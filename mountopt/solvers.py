@@ -82,8 +82,15 @@ PRESETS: dict[str, Preset] = {
     ),
     "sqp": Preset(
         "sqpmethod",
-        {**_QUIET_SQP, **_QPOASES, "hessian_approximation": "exact", "max_iter": 300},
-        "CasADi SQP, exact Hessian, qpOASES: Newton steps on the design (reduced transcription)",
+        {
+            **_QUIET_SQP,
+            **_QPOASES,
+            "hessian_approximation": "exact",
+            "elastic_mode": True,  # an infeasible QP relaxes; no feasible point ends the solve
+            "max_iter": 300,
+        },
+        "CasADi SQP, exact Hessian, qpOASES, elastic mode: Newton steps on the design (the "
+        "reduced transcription's default)",
     ),
     "uno": Preset(
         "uno",
@@ -164,6 +171,9 @@ def build(
 
 
 _INFEASIBLE = ("infeasible", "restoration_failed")
+# sqpmethod's elastic mode raises this when no penalty makes its QPs feasible: locally
+# infeasible, as IPOPT's restoration failure is.
+_ELASTIC_LIMIT = "Gamma became larger than gamma_max"
 _EVALUATION_KEYS = (  # ipopt counts f and g apart; sqpmethod counts them together (fg)
     "n_call_nlp_f",
     "n_call_nlp_g",
@@ -191,6 +201,17 @@ def run(solver: ca.Function, name: str, arguments: dict[str, np.ndarray]) -> Sol
     try:
         result = solver(**arguments)
     except RuntimeError as error:
+        if _ELASTIC_LIMIT in str(error):
+            return SolverRun(
+                Status.INFEASIBLE,
+                name,
+                "Elastic_Mode_Penalty_Exceeded",
+                0,
+                time.perf_counter() - start,
+                None,
+                None,
+                message="no feasible point found: the QP stays infeasible at any penalty",
+            )
         return SolverRun(
             Status.FAILED,
             name,

@@ -39,7 +39,8 @@ def test_solve_prints_one_json_document_and_writes_every_file(solved):
     assert result.returncode == 0, result.stderr
     document = json.loads(result.stdout)
     assert set(document) >= SOLUTION_KEYS
-    assert document["status"] == "optimal" and document["solver"] == "ipopt"
+    assert document["status"] == "optimal" and document["solver"] == "sqp"
+    assert document["transcription"] == "reduced"  # the defaults
     assert set(document["design"]) == {
         f"mounts.{m}.{f}" for m in ("left", "right", "rear") for f in ("position", "stiffness")
     }
@@ -71,12 +72,42 @@ def test_optimized_yaml_round_trips_through_modes(solved):
         assert mode["energy"] == pytest.approx(tracked["energy"], abs=1e-6)
 
 
-def test_sqpmethod_converges_and_says_so(tmp_path):
-    result = run_cli("solve", OEM, "--solver", "sqpmethod", "--out", tmp_path, "--json")
+@pytest.mark.parametrize(
+    ("flags", "solver", "transcription"),
+    [
+        (("--solver", "sqpmethod"), "sqpmethod", "reduced"),
+        (("--transcription", "full"), "ipopt", "full"),
+        (("--transcription", "full", "--solver", "sqpmethod"), "sqpmethod", "full"),
+        (("--solver", "uno"), "uno", "full"),  # the reduced one cannot feed it: full
+    ],
+)
+def test_solvers_and_transcriptions_converge_and_say_so(
+    tmp_path, solved, flags, solver, transcription
+):
+    result = run_cli("solve", OEM, *flags, "--out", tmp_path, "--json")
     assert result.returncode == 0, result.stderr
     document = json.loads(result.stdout)
-    assert document["status"] == "optimal" and document["solver"] == "sqpmethod"
-    assert document["objectives"]["decoupling"] == pytest.approx(0.99621, abs=1e-4)
+    assert document["status"] == "optimal" and document["solver"] == solver
+    assert document["transcription"] == transcription
+    default = json.loads(solved[0].stdout)["objectives"]["decoupling"]
+    assert document["objectives"]["decoupling"] == pytest.approx(default, abs=1e-6)
+
+
+def test_the_transcription_in_the_file_is_read(tmp_path):
+    problem = tmp_path / "full.yaml"
+    text = OEM.read_text().replace("solver: {options: {}}", "solver: {transcription: full}")
+    problem.write_text(text)
+    result = run_cli("solve", problem, "--out", tmp_path / "out", "--json")
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["transcription"] == "full"
+
+
+def test_a_reduced_transcription_asked_of_a_solver_it_cannot_feed_names_the_flag(tmp_path):
+    result = run_cli(
+        "solve", OEM, "--transcription", "reduced", "--solver", "uno", "--out", tmp_path
+    )
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "error: --transcription: the reduced transcription runs with" in result.stderr
 
 
 def test_an_impossible_band_exits_1_and_the_report_says_so(tmp_path):
@@ -118,9 +149,14 @@ BAD_OPTIMIZATION = {
         "optimization.variables[3].initial: the nominal value",
     ),
     "unknown solver": (
-        "solver: {name: ipopt,",
-        "solver: {name: nlpql9000,",
+        "solver: {options: {}}",
+        "solver: {name: nlpql9000, options: {}}",
         "optimization.solver.name: unknown solver 'nlpql9000'",
+    ),
+    "unknown transcription": (
+        "solver: {options: {}}",
+        "solver: {transcription: partial, options: {}}",
+        "optimization.solver.transcription: ",
     ),
     "wrong count": (
         "upper: [1100.1, -140.2, 282.4]}",

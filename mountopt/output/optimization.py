@@ -65,6 +65,7 @@ def solution_document(solution: Solution, timings: bool = True) -> dict[str, Any
         "status": str(solution.status),
         "verified": verified_what(solution),
         "solver": solution.solver,
+        "transcription": solution.transcription,
         "iterations": solution.iterations,
         "objective": solution.objective,
         "objectives": _objectives(solution.optimal),
@@ -183,7 +184,8 @@ def format_solution(solution: Solution, problem: Problem) -> str:
         f"verified: {verified_what(solution)}"
         if solution.status is Status.OPTIMAL
         else f"message: {solution.message}",
-        f"solver: {solution.solver}, {solution.iterations} iterations, "
+        f"solver: {solution.solver} ({solution.transcription} transcription), "
+        f"{solution.iterations} iterations, "
         f"solve {solution.wall_s:.3f} s, set-up {solution.build_s:.3f} s{starts}",
         *_summary(solution),
         f"max constraint violation: {solution.max_violation:.2e}",

@@ -70,6 +70,7 @@ from .common import (
 from .nlp import Nlp, Template
 
 EIGHT_PI2 = 8 * np.pi**2
+MIN_FREQUENCY_HZ = 1e-9
 FIELDS = 6  # what a design sets of an element's K: its position (x, y, z), stiffness (u, v, w)
 REFERENCE = "reference"  # the NLP parameter: the start's tracked shapes, which slots follow
 # nlpsol plugins that take a template's own derivative Functions, and the options they take.
@@ -225,6 +226,7 @@ class _First:
     stiffness: np.ndarray  # (nd, n, n) K_a
     d_frequency: np.ndarray  # (m, nd)
     d_shape: np.ndarray  # (nd, n, m)
+    z_jacobian: np.ndarray  # (nz, nd): dz/dx
     objective: float
     gradient: np.ndarray  # (ny,)
     constraints: np.ndarray
@@ -270,7 +272,7 @@ class Evaluator:
         self._reference: np.ndarray | None = None
         self._begun: bytes | None = None
         self._point: tuple[bytes, _Point] | None = None
-        self._inverse: tuple[bytes, np.ndarray] | None = None
+        self._mass = self._inverse = self._fixed_stiffness = np.zeros((self.n, self.n))
 
     def _scatters(self, coordinates: np.ndarray) -> tuple[tuple[np.ndarray, ...], ...]:
         """Flat index maps, built once: each designed variable's dK entries from the elements'
@@ -298,6 +300,13 @@ class Evaluator:
             a,
             b,
         )
+        target, source = [], []
+        for slot, row in enumerate(coordinates):
+            valid = np.flatnonzero(row >= 0)
+            i, j = (g.ravel() for g in np.meshgrid(valid, valid, indexing="ij"))
+            target.append(row[i] * n + row[j])
+            source.append((slot * 12 + i) * 12 + j)
+        self._scatter_stiffness = (join(target), join(source))
         # each element's 12 coordinates into an (n + 1)-square matrix whose last row and column
         # are zeros: where a coordinate is held or ground
         padded = np.where(coordinates >= 0, coordinates, n)
@@ -307,11 +316,36 @@ class Evaluator:
     # --- parameters and tracking state ------------------------------------------------------
 
     def begin(self, p: np.ndarray) -> None:
-        """Slots follow the start's modes (the reference shapes in p) from now on."""
+        """Slots follow the start's modes (the reference shapes in p) from now on. M and the
+        undesigned elements' part of K are fixed for a given p: found here, once."""
         p = np.asarray(p, float)
         self._reference = p[self.segments[REFERENCE]].reshape(self.m, self.n).T.copy()
         self._begun = p.tobytes()
         self._point = None
+        values = self.model_parameters(np.zeros(self.nd), p)
+        mass, stiffness = (o.reshape(self.n, self.n).copy() for o in self._system(values[:-1])[:2])
+        self._mass, self._inverse = mass, np.linalg.inv(np.linalg.cholesky(mass))
+        if self._deflection is not None:
+            deflection, _, spring = self._deflections(values)
+            stiffness -= self._designed_stiffness(deflection, spring)
+        self._fixed_stiffness = stiffness
+
+    def _deflections(self, values: np.ndarray) -> tuple[np.ndarray, ...]:
+        """W (E, 3, 12), dW/dr (E, c, 3, 12) and k (E, 3) of the designed elements."""
+        count = len(self.map.mounts)
+        deflection, slopes = self._deflection(*self._element_inputs(values))
+        return (
+            deflection.reshape(count, 12, 3).transpose(0, 2, 1).copy(),
+            slopes.reshape(count, 3, 12, 3).transpose(0, 1, 3, 2).copy(),
+            values[self._mount_parameters[:, 3:6]],
+        )
+
+    def _designed_stiffness(self, deflection: np.ndarray, spring: np.ndarray) -> np.ndarray:
+        """The designed elements' share of K: W' diag(k) W of each, added into place."""
+        blocks = np.einsum("eui,euj->eij", deflection, spring[:, :, None] * deflection)
+        target, source = self._scatter_stiffness
+        added = np.bincount(target, blocks.ravel()[source], minlength=self.n * self.n)
+        return added.reshape(self.n, self.n)
 
     def _ensure(self, p: np.ndarray) -> None:
         if self._begun != p.tobytes():
@@ -331,8 +365,11 @@ class Evaluator:
         if self._point is not None and self._point[0] == key:
             return self._point[1]
         values = self.model_parameters(y[: self.nd], p)
-        mass, stiffness = (o.reshape(self.n, self.n) for o in self._system(values[:-1])[:2])
-        inverse = self._cholesky_inverse(mass)
+        mass, inverse, stiffness = self._mass, self._inverse, self._fixed_stiffness
+        elements = None
+        if self._deflection is not None:
+            elements = self._deflections(values)
+            stiffness = stiffness + self._designed_stiffness(elements[0], elements[2])
         eigenvalues, vectors = np.linalg.eigh(inverse @ stiffness @ inverse.T)
         shapes = inverse.T @ vectors
         momentum = mass @ shapes
@@ -345,24 +382,19 @@ class Evaluator:
         tracked = shapes[:, modes]
         frequencies = np.sqrt(np.clip(eigenvalues[modes], 0.0, None)) / TWO_PI
         point = _Point(
-            mass.copy(),
-            stiffness.copy(),
+            mass,
+            stiffness,
             values,
             eigenvalues,
             shapes,
             modes,
             tracked,
             frequencies,
-            np.r_[frequencies, tracked.T.ravel()],
+            np.concatenate([frequencies, tracked.T.ravel()]),
+            elements=elements,
         )
         self._point = (key, point)
         return point
-
-    def _cholesky_inverse(self, mass: np.ndarray) -> np.ndarray:
-        key = mass.tobytes()
-        if self._inverse is None or self._inverse[0] != key:
-            self._inverse = (key, np.linalg.inv(np.linalg.cholesky(mass)))
-        return self._inverse[1]
 
     def objective_constraints(self, y: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
         point = self.point(y, p)
@@ -391,61 +423,60 @@ class Evaluator:
 
     def _element_parts(self, point: _Point) -> tuple[np.ndarray, ...]:
         """W (E, 3, 12), dW/dr (E, c, 3, 12) and k (E, 3) of the designed elements."""
-        if point.elements is None:
-            count = len(self.map.mounts)
-            deflection, slopes = self._deflection(*self._element_inputs(point.p_model))
-            point.elements = (
-                deflection.reshape(count, 12, 3).transpose(0, 2, 1).copy(),
-                slopes.reshape(count, 3, 12, 3).transpose(0, 1, 3, 2).copy(),
-                point.p_model[self._mount_parameters[:, 3:6]],
-            )
         return point.elements
+
+    @staticmethod
+    def _scale(point: _Point) -> np.ndarray:
+        """dlambda/df = 8 pi^2 f, kept off zero: a mode at 0 Hz (a design outside the bounds,
+        in a line search) gives a huge derivative, not a division by zero."""
+        return EIGHT_PI2 * np.maximum(point.frequencies, MIN_FREQUENCY_HZ)
 
     def _stiffness_derivatives(self, point: _Point, p: np.ndarray) -> np.ndarray:
         """K_a (nd, n, n): dK by each normalized design variable. With K = W' diag(k) W and W
         affine in the position: dK/dk_u = w_u w_u', dK/dr_c = W_c' diag(k) W + its transpose."""
         derivatives = np.zeros(self.nd * self.n * self.n)
         if self._deflection is not None:
-            deflection, slopes, stiffness = self._element_parts(point)
-            by_position = np.einsum("ecui,euj->ecij", slopes, stiffness[:, :, None] * deflection)
+            deflection, slopes, spring = point.elements
+            # (E, c, 12, u) @ (E, 1, u, 12): W_c' diag(k) W
+            by_position = slopes.transpose(0, 1, 3, 2) @ (spring[:, :, None] * deflection)[:, None]
             by_position += by_position.transpose(0, 1, 3, 2)
-            by_stiffness = np.einsum("eui,euj->euij", deflection, deflection)
+            by_stiffness = deflection[:, :, :, None] * deflection[:, :, None, :]
             blocks = np.concatenate([by_position, by_stiffness], axis=1)  # (E, 6, 12, 12)
             target, source, owner = self._scatter_first
             derivatives[target] = blocks.ravel()[source] * p[self.segments["design_span"]][owner]
         return derivatives.reshape(self.nd, self.n, self.n)
 
     def _first_derivatives(self, y: np.ndarray, p: np.ndarray, point: _Point) -> _First:
-        n, m, nd = self.n, self.m, self.nd
+        n, m, nd, ny = self.n, self.m, self.nd, self.ny
         stiffness = self._stiffness_derivatives(point, p)
-        shapes, tracked = point.shapes, point.tracked
+        shapes, tracked, modes = point.shapes, point.tracked, point.modes
         projected = shapes.T @ (stiffness @ tracked)  # (nd, n, m): phi_i' K_a phi_j
         slots = np.arange(m)
-        chosen = point.eigenvalues[point.modes]
-        d_eigenvalue = projected[:, point.modes, slots]  # (nd, m)
-        d_frequency = (d_eigenvalue / (EIGHT_PI2 * point.frequencies)).T  # (m, nd)
-        gaps = chosen[None, :] - point.eigenvalues[:, None]  # lambda_j - lambda_i
-        gaps[point.modes, slots] = np.inf
+        d_frequency = (projected[:, modes, slots] / self._scale(point)).T
+        gaps = point.eigenvalues[modes][None, :] - point.eigenvalues[:, None]  # lambda_j - _i
+        gaps[modes, slots] = np.inf
         d_shape = shapes @ (projected / gaps)  # (nd, n, m)
-        f, df, g, dg = (o.copy() for o in self._first(y, p, point.z))
+        f, df, g, dg = self._first(y, p, point.z)
         ng = len(g)
-        df_v = df  # dense gradient over v = (y, z)
-        dg_v = dg.reshape(self.ny + self.nz, ng).T if ng else np.zeros((0, self.ny + self.nz))
-        z_jacobian = np.vstack([d_frequency, d_shape.transpose(2, 1, 0).reshape(n * m, nd)])
-        gradient = df_v[: self.ny].copy()
-        gradient[:nd] += z_jacobian.T @ df_v[self.ny :]
-        jacobian = dg_v[:, : self.ny].copy()
-        jacobian[:, :nd] += dg_v[:, self.ny :] @ z_jacobian
+        dg = dg.reshape(ny + self.nz, ng).T  # (ng, ny + nz)
+        z_jacobian = np.empty((self.nz, nd))  # dz/dx: [df/dx; dphi_j/dx, slot by slot]
+        z_jacobian[:m] = d_frequency
+        z_jacobian[m:] = d_shape.transpose(2, 1, 0).reshape(n * m, nd)
+        gradient = df[:ny].copy()
+        gradient[:nd] += df[ny:] @ z_jacobian
+        jacobian = dg[:, :ny].copy()
+        jacobian[:, :nd] += dg[:, ny:] @ z_jacobian
         return _First(
             stiffness,
             d_frequency,
             d_shape,
+            z_jacobian,
             float(f[0]),
             gradient,
-            g,
+            g.copy(),
             jacobian,
-            df_v[self.ny :],
-            dg_v[:, self.ny :],
+            df[ny:].copy(),
+            dg[:, ny:].copy(),
         )
 
     # --- the Hessian of the Lagrangian -------------------------------------------------------
@@ -453,43 +484,47 @@ class Evaluator:
     def hessian(self, y: np.ndarray, p: np.ndarray, sigma: float, lam: np.ndarray) -> np.ndarray:
         point = self.point(y, p)
         first = self.first(y, p)
-        n, m, nd, ny = self.n, self.m, self.nd, self.ny
+        nd, ny = self.nd, self.ny
         (w,) = self._hessian(y, p, point.z, np.array([sigma]), lam)
         w = w.reshape(ny + self.nz, ny + self.nz)
-        z_jacobian = np.zeros((self.nz, ny))
-        z_jacobian[:m, :nd] = first.d_frequency
-        z_jacobian[m:, :nd] = first.d_shape.transpose(2, 1, 0).reshape(n * m, nd)
-        w_yz = w[:ny, ny:] @ z_jacobian
-        hessian = w[:ny, :ny] + w_yz + w_yz.T + z_jacobian.T @ w[ny:, ny:] @ z_jacobian
-        hessian[:nd, :nd] += self._residual_terms(point, first, p, sigma, lam)
+        z = first.z_jacobian  # (nz, nd): T = [I; Z] on the design columns
+        hessian = w[:ny, :ny].copy()
+        w_yz = w[:ny, ny:] @ z  # (ny, nd)
+        hessian[:, :nd] += w_yz
+        hessian[:nd, :] += w_yz.T
+        hessian[:nd, :nd] += z.T @ (w[ny:, ny:] @ z) + self._residual_terms(
+            point, first, p, sigma, lam
+        )
         return hessian
 
     def _residual_terms(
         self, point: _Point, first: _First, p: np.ndarray, sigma: float, lam: np.ndarray
     ) -> np.ndarray:
         """T' W_R T on the design: the second-order part that flows through the eigenpairs."""
-        m = self.m
-        slots = np.arange(m)
+        m, n, nd = self.m, self.n, self.nd
+        slots, modes = np.arange(m), point.modes
         d_z = sigma * first.d_objective_z + lam @ first.d_constraints_z
-        d_f, d_phi = d_z[:m], d_z[m:].reshape(m, self.n).T  # (m,), (n, m)
-        shapes, mass = point.shapes, point.mass
-        scale = EIGHT_PI2 * point.frequencies
+        d_f, d_phi = d_z[:m], d_z[m:].reshape(m, n).T  # (m,), (n, m)
+        shapes, mass, tracked = point.shapes, point.mass, point.tracked
+        scale = self._scale(point)
         b = shapes.T @ d_phi  # (n, m)
-        gaps = point.eigenvalues[point.modes][None, :] - point.eigenvalues[:, None]
-        gaps[point.modes, slots] = 1.0
+        gaps = point.eigenvalues[modes][None, :] - point.eigenvalues[:, None]
+        gaps[modes, slots] = 1.0
         a = b / gaps
-        a[point.modes, slots] = d_f / scale
+        a[modes, slots] = d_f / scale
         mu = shapes @ a  # (n, m)
-        nu = -b[point.modes, slots]
+        nu = -b[modes, slots]
         d_shape, d_frequency = first.d_shape, first.d_frequency  # (nd, n, m), (m, nd)
-        terms = self._element_terms(point, p, mu @ point.tracked.T)
-        cross = np.einsum("anj,bnj->ab", first.stiffness @ mu, d_shape)
+        flat_shape = d_shape.reshape(nd, n * m)
+        terms = self._element_terms(point, p, mu @ tracked.T)
+        cross = (first.stiffness @ mu).reshape(nd, n * m) @ flat_shape.T
         terms += cross + cross.T
         mass_mu = mass @ mu
-        terms += np.einsum("anj,bnj,j->ab", d_shape, mass @ d_shape, nu)
-        coupling = (d_frequency * scale[:, None]).T @ np.einsum("nj,bnj->jb", mass_mu, d_shape)
+        terms += (d_shape * nu).reshape(nd, n * m) @ (mass @ d_shape).reshape(nd, n * m).T
+        along = (d_shape * mass_mu).sum(axis=1)  # (nd, m): (M mu_j)' dphi_j/dx_b
+        coupling = (d_frequency * scale[:, None]).T @ along.T
         terms -= coupling + coupling.T
-        weight = EIGHT_PI2 * np.einsum("nj,nj->j", mass_mu, point.tracked)
+        weight = EIGHT_PI2 * (mass_mu * tracked).sum(axis=0)
         terms -= d_frequency.T @ (weight[:, None] * d_frequency)
         return terms
 
@@ -499,16 +534,18 @@ class Evaluator:
         d2K/dr_c dk_u = w_cu w_u' + w_u w_cu' (transposed too), and d2K/dk dk = 0."""
         terms = np.zeros(self.nd * self.nd)
         if self._deflection is not None:
-            deflection, slopes, stiffness = self._element_parts(point)
+            deflection, slopes, spring = point.elements
             padded = np.zeros((self.n + 1, self.n + 1))
             padded[: self.n, : self.n] = weights
             blocks = padded[self._blocks]
-            blocks = blocks + blocks.transpose(0, 2, 1)  # (E, 12, 12): C + C'
-            weighted = np.einsum("eij,eduj->eudi", blocks, slopes)  # C2 W_d[u], (E, u, d, 12)
+            blocks = blocks + blocks.transpose(0, 2, 1)  # (E, 12, 12): C2 = C + C'
+            by_axis = slopes.transpose(0, 2, 1, 3)  # (E, u, c, 12): the rows u of W_c
+            # sum_u k_u (W_c[u] C2 W_d[u]'), and W_c[u] C2 w_u'
+            pairs = by_axis @ (blocks[:, None] @ by_axis.transpose(0, 1, 3, 2))  # (E, u, c, d)
             count = len(self.map.mounts)
             hessians = np.zeros((count, FIELDS, FIELDS))
-            hessians[:, :3, :3] = np.einsum("ecui,eudi,eu->ecd", slopes, weighted, stiffness)
-            mixed = np.einsum("ecui,eij,euj->ecu", slopes, blocks, deflection)
+            hessians[:, :3, :3] = (pairs * spring[:, :, None, None]).sum(axis=1)
+            mixed = (slopes * (deflection @ blocks)[:, None]).sum(axis=-1)  # (E, c, u)
             hessians[:, :3, 3:] = mixed
             hessians[:, 3:, :3] = mixed.transpose(0, 2, 1)
             target, source, a, b = self._scatter_second
