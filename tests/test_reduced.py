@@ -158,7 +158,7 @@ def test_the_tracked_modes_are_the_analysis_ones_along_a_path(reduced):
 
 
 def test_an_explicit_reduced_transcription_with_a_solver_it_cannot_feed_is_named(oem):
-    with pytest.raises(InputError, match=r"optimization\.solver\.transcription"):
+    with pytest.raises(InputError, match=r"^transcription: the reduced transcription runs"):
         prepare(oem, "uno", transcription="reduced")
     assert prepare(oem, "uno").settings.solver.transcription == "full"
 

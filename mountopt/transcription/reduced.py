@@ -216,7 +216,7 @@ class _Point:
     frequencies: np.ndarray  # (m,) Hz
     z: np.ndarray  # [f; vec(tracked)]
     first: tuple[bytes, _First] | None = None  # keyed by the whole y
-    elements: tuple[np.ndarray, ...] | None = None  # the designed elements' W, dW/dr, k
+    elements: tuple[np.ndarray, ...] | None = None  # the designed elements' W', dW'/dr, k
 
 
 @dataclass
@@ -331,18 +331,19 @@ class Evaluator:
         self._fixed_stiffness = stiffness
 
     def _deflections(self, values: np.ndarray) -> tuple[np.ndarray, ...]:
-        """W (E, 3, 12), dW/dr (E, c, 3, 12) and k (E, 3) of the designed elements."""
+        """W' (E, 12, 3), dW'/dr_c (E, c, 12, 3) and k (E, 3) of the designed elements: views of
+        the mapped Function's column-major outputs, copied once."""
         count = len(self.map.mounts)
-        deflection, slopes = self._deflection(*self._element_inputs(values))
+        deflection, slopes = (o.copy() for o in self._deflection(*self._element_inputs(values)))
         return (
-            deflection.reshape(count, 12, 3).transpose(0, 2, 1).copy(),
-            slopes.reshape(count, 3, 12, 3).transpose(0, 1, 3, 2).copy(),
+            deflection.reshape(count, 12, 3),
+            slopes.reshape(count, 3, 12, 3),
             values[self._mount_parameters[:, 3:6]],
         )
 
     def _designed_stiffness(self, deflection: np.ndarray, spring: np.ndarray) -> np.ndarray:
         """The designed elements' share of K: W' diag(k) W of each, added into place."""
-        blocks = np.einsum("eui,euj->eij", deflection, spring[:, :, None] * deflection)
+        blocks = (deflection * spring[:, None, :]) @ deflection.transpose(0, 2, 1)
         target, source = self._scatter_stiffness
         added = np.bincount(target, blocks.ravel()[source], minlength=self.n * self.n)
         return added.reshape(self.n, self.n)
@@ -377,8 +378,9 @@ class Evaluator:
         modes = np.argmax(mac, axis=1)
         if len(set(modes.tolist())) < self.m:
             modes = assign(mac)
-        signs = np.sign(np.einsum("nj,nj->j", self._reference, momentum[:, modes]))
-        shapes[:, modes] *= np.where(signs == 0, 1.0, signs)  # signed like the reference
+        signs = np.sign((self._reference * momentum[:, modes]).sum(axis=0))
+        signs[signs == 0] = 1.0
+        shapes[:, modes] *= signs  # signed like the reference
         tracked = shapes[:, modes]
         frequencies = np.sqrt(np.clip(eigenvalues[modes], 0.0, None)) / TWO_PI
         point = _Point(
@@ -436,11 +438,12 @@ class Evaluator:
         affine in the position: dK/dk_u = w_u w_u', dK/dr_c = W_c' diag(k) W + its transpose."""
         derivatives = np.zeros(self.nd * self.n * self.n)
         if self._deflection is not None:
-            deflection, slopes, spring = point.elements
+            deflection, slopes, spring = point.elements  # W', W_c', k
             # (E, c, 12, u) @ (E, 1, u, 12): W_c' diag(k) W
-            by_position = slopes.transpose(0, 1, 3, 2) @ (spring[:, :, None] * deflection)[:, None]
+            by_position = slopes @ (deflection * spring[:, None, :]).transpose(0, 2, 1)[:, None]
             by_position += by_position.transpose(0, 1, 3, 2)
-            by_stiffness = deflection[:, :, :, None] * deflection[:, :, None, :]
+            rows = deflection.transpose(0, 2, 1)  # (E, u, 12): the rows w_u of W
+            by_stiffness = rows[:, :, :, None] * rows[:, :, None, :]
             blocks = np.concatenate([by_position, by_stiffness], axis=1)  # (E, 6, 12, 12)
             target, source, owner = self._scatter_first
             derivatives[target] = blocks.ravel()[source] * p[self.segments["design_span"]][owner]
@@ -534,18 +537,18 @@ class Evaluator:
         d2K/dr_c dk_u = w_cu w_u' + w_u w_cu' (transposed too), and d2K/dk dk = 0."""
         terms = np.zeros(self.nd * self.nd)
         if self._deflection is not None:
-            deflection, slopes, spring = point.elements
+            deflection, slopes, spring = point.elements  # W', W_c', k
             padded = np.zeros((self.n + 1, self.n + 1))
             padded[: self.n, : self.n] = weights
             blocks = padded[self._blocks]
             blocks = blocks + blocks.transpose(0, 2, 1)  # (E, 12, 12): C2 = C + C'
-            by_axis = slopes.transpose(0, 2, 1, 3)  # (E, u, c, 12): the rows u of W_c
-            # sum_u k_u (W_c[u] C2 W_d[u]'), and W_c[u] C2 w_u'
-            pairs = by_axis @ (blocks[:, None] @ by_axis.transpose(0, 1, 3, 2))  # (E, u, c, d)
             count = len(self.map.mounts)
+            # sum_u k_u W_c[u] C2 W_d[u]' over (i, u) at once, and W_c[u] C2 w_u'
+            weighted = (slopes * spring[:, None, None, :]).reshape(count, 3, 36)
+            product = (blocks[:, None] @ slopes).reshape(count, 3, 36)  # C2 W_d'
             hessians = np.zeros((count, FIELDS, FIELDS))
-            hessians[:, :3, :3] = (pairs * spring[:, :, None, None]).sum(axis=1)
-            mixed = (slopes * (deflection @ blocks)[:, None]).sum(axis=-1)  # (E, c, u)
+            hessians[:, :3, :3] = weighted @ product.transpose(0, 2, 1)
+            mixed = (slopes * (blocks @ deflection)[:, None]).sum(axis=2)  # (E, c, u)
             hessians[:, :3, 3:] = mixed
             hessians[:, 3:, :3] = mixed.transpose(0, 2, 1)
             target, source, a, b = self._scatter_second
