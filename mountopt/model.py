@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 
 from .cache import StructureCache
+from .numeric import Buffered, dense
 from .problem import (
     AXES,
     DIRECTIONS,
@@ -206,8 +207,11 @@ class System:
 
     def matrices(self, p: np.ndarray | None = None) -> Matrices:
         values = self.parameters.nominal if p is None else p
-        mass, stiffness, damping = self.function(values)
-        return Matrices(np.array(mass), np.array(stiffness), np.array(damping))
+        evaluation = numeric_system(self.topology, self.function)
+        n = self.size
+        with evaluation.lock:  # M and K are symmetric: column-major reads the same
+            mass, stiffness, damping = (o.reshape(n, n).copy() for o in evaluation(values))
+        return Matrices(mass, stiffness, damping)
 
     def symbolic(self, p) -> tuple:
         """M, K, D as expressions of a symbolic parameter vector."""
@@ -286,6 +290,15 @@ def system_function(problem: Problem, shape: Topology, names: tuple[str, ...]) -
     return SYSTEM_FUNCTIONS.get(
         shape, lambda: _build_function(problem, layout_of(problem, shape, names))
     )
+
+
+NUMERIC_SYSTEMS: StructureCache[Buffered] = StructureCache(size=64)
+
+
+def numeric_system(shape: Topology, function: ca.Function) -> Buffered:
+    """The system function of a topology, dense, evaluated through buffers (a matrices()
+    call then costs microseconds, not the tens a DM conversion takes)."""
+    return NUMERIC_SYSTEMS.get(shape, lambda: Buffered(dense(function)))
 
 
 def layout_of(problem: Problem, shape: Topology, names: tuple[str, ...]) -> Layout:

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import copy
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 import yaml
-from conftest import EXUDYN_OEM_HZ, MODE_KEYS, OEM, run_cli
+from conftest import EXUDYN_OEM_HZ, MODE_KEYS, MOUNTOPT, OEM, run_cli
 
 
 def test_modes_json_gives_the_independent_6dof_frequencies_to_4_decimals():
@@ -213,3 +215,24 @@ def test_a_free_dof_that_nothing_holds_warns_and_still_runs(tmp_path):
     assert "no element holds" in result.stderr and "6 zero-frequency mode(s)" in result.stderr
     frequencies = [m["frequency_hz"] for m in json.loads(result.stdout)["modes"]]
     np.testing.assert_allclose(frequencies[:6], 0.0, atol=1e-3)
+
+
+LEAN_PROBE = """
+import runpy, sys
+sys.argv = ["mountopt", *{arguments!r}]
+try:
+    runpy.run_path({script!r}, run_name="__main__")
+except SystemExit:
+    pass
+heavy = sorted({{"casadi", "pydantic", "numpy", "matplotlib"}} & set(sys.modules))
+print("HEAVY", heavy, file=sys.stderr)
+"""
+
+
+@pytest.mark.parametrize("arguments", [["--version"], ["--help"], ["solve", "--help"]])
+def test_version_and_help_load_no_casadi_pydantic_or_numpy(arguments):
+    """What `--version` and `--help` import (a user waits for it at every start)."""
+    probe = LEAN_PROBE.format(arguments=arguments, script=str(MOUNTOPT))
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert "HEAVY []" in done.stderr, done.stderr
+    assert done.stdout.strip()

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -47,7 +48,7 @@ class ModalResult:
     shapes: np.ndarray  # columns are mass-normalized mode shapes
     energy: np.ndarray  # E[k, j]
 
-    @property
+    @cached_property
     def frequencies_hz(self) -> np.ndarray:
         return np.sqrt(np.clip(self.eigenvalues, 0.0, None)) / (2 * np.pi)
 

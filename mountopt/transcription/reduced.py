@@ -52,7 +52,8 @@ from ..analysis.tracked import DesignAnalysis, analyse_design
 from ..cache import StructureCache
 from ..criteria.base import Block, Criterion, Setup, SymbolicModel
 from ..errors import InputError
-from ..model import Layout, element_deflection
+from ..model import Layout, element_deflection, numeric_system
+from ..numeric import Buffered
 from .common import (
     TWO_PI,
     Blocks,
@@ -137,31 +138,6 @@ class _BufferCallback(ca.Callback):
 
     def get_reverse(self, nadj, name, inames, onames, opts) -> ca.Function:
         return self._reverse(name, inames, onames, opts)
-
-
-class _Buffered:
-    """An SX Function evaluated from Python into preallocated dense arrays."""
-
-    def __init__(self, function: ca.Function) -> None:
-        self.function = function
-        self._buffer, self._run = function.buffer()
-        self.outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
-        for i, out in enumerate(self.outputs):
-            self._buffer.set_res(i, memoryview(out))
-        self._inputs: list[np.ndarray] = []
-
-    def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
-        self._inputs = [np.ascontiguousarray(x, dtype=float) for x in inputs]  # kept alive
-        for i, x in enumerate(self._inputs):
-            self._buffer.set_arg(i, memoryview(x))
-        self._run()
-        return self.outputs
-
-
-def _dense(function: ca.Function) -> ca.Function:
-    """The same Function with dense outputs, so that buffers hold whole matrices."""
-    inputs = function.mx_in()
-    return ca.Function(function.name(), inputs, [ca.densify(o) for o in function.call(inputs)])
 
 
 @dataclass(frozen=True)
@@ -257,17 +233,17 @@ class Evaluator:
         self.parameter_count = structure.parameter_count
         self.segments = parameters
         self.layout, self.map = layout, design_map
-        self._system = _Buffered(_dense(system))
-        self._fg = _Buffered(outer["fg"])
-        self._first = _Buffered(outer["first"])
-        self._hessian = _Buffered(outer["hessian"])
+        self._system = numeric_system(structure.topology, system)
+        self._fg = Buffered(outer["fg"])
+        self._first = Buffered(outer["first"])
+        self._hessian = Buffered(outer["hessian"])
         designed = design_map.mounts
         self._mount_parameters = layout.mount_parameters[designed]  # (E, 16)
         self._mount_cgs = layout.mount_cgs[designed]  # (E, 2, 3)
         coordinates = layout.mount_coordinates[designed]  # (E, 12)
         self._coordinates = coordinates
         count = len(designed)
-        self._deflection = _Buffered(element_deflection().map(count)) if count else None
+        self._deflection = Buffered(element_deflection().map(count)) if count else None
         self._scatter_first, self._scatter_second = self._scatters(coordinates)
         self._reference: np.ndarray | None = None
         self._begun: bytes | None = None
@@ -323,7 +299,9 @@ class Evaluator:
         self._begun = p.tobytes()
         self._point = None
         values = self.model_parameters(np.zeros(self.nd), p)
-        mass, stiffness = (o.reshape(self.n, self.n).copy() for o in self._system(values[:-1])[:2])
+        with self._system.lock:
+            outputs = self._system(values[:-1])
+            mass, stiffness = (o.reshape(self.n, self.n).copy() for o in outputs[:2])
         self._mass, self._inverse = mass, np.linalg.inv(np.linalg.cholesky(mass))
         if self._deflection is not None:
             deflection, _, spring = self._deflections(values)
