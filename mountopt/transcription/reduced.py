@@ -140,6 +140,19 @@ class _BufferCallback(ca.Callback):
         return self._reverse(name, inames, onames, opts)
 
 
+def _block_entries(rows: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For blocks of 12 coordinates (rows: their free-DOF indices, -1 if held): the flat index
+    in an n x n matrix of each entry (i, j) of each 12 x 12 block, the entry's own flat index
+    in the block, and which entries land on free DOFs."""
+    i, j = rows[:, :, None], rows[:, None, :]
+    local = np.arange(12)
+    return (
+        i * n + j,
+        np.broadcast_to(local[:, None] * 12 + local[None, :], (len(rows), 12, 12)),
+        ((i >= 0) & (j >= 0)),
+    )
+
+
 @dataclass(frozen=True)
 class _DesignMap:
     """Where each design variable acts: its element and field (position x, y, z or stiffness
@@ -254,19 +267,13 @@ class Evaluator:
         """Flat index maps, built once: each designed variable's dK entries from the elements'
         Jacobians into (nd, n, n), and the same-element pairs (a, b) of the Hessian."""
         n, designed = self.n, np.flatnonzero(self.map.slot >= 0)
-        target, source, owner = [], [], []
-        for a in designed:
-            slot, field_ = self.map.slot[a], self.map.field[a]
-            row = coordinates[slot]
-            valid = np.flatnonzero(row >= 0)
-            i, j = (g.ravel() for g in np.meshgrid(valid, valid, indexing="ij"))
-            target.append(a * n * n + row[i] * n + row[j])
-            source.append(((slot * FIELDS + field_) * 12 + i) * 12 + j)
-            owner.append(np.full(len(i), a))
-        join = (
-            (lambda parts: np.concatenate(parts)) if designed.size else (lambda _: np.zeros(0, int))
+        slot, field_ = self.map.slot[designed], self.map.field[designed]
+        target, source, keep = _block_entries(coordinates[slot], n)
+        first = (
+            (designed[:, None, None] * n * n + target)[keep],
+            (((slot * FIELDS + field_)[:, None, None] * 144) + source)[keep],
+            np.broadcast_to(designed[:, None, None], keep.shape)[keep],
         )
-        first = (join(target), join(source), join(owner))
         a, b = (g.ravel() for g in np.meshgrid(designed, designed, indexing="ij"))
         same = self.map.slot[a] == self.map.slot[b]
         a, b = a[same], b[same]
@@ -276,13 +283,9 @@ class Evaluator:
             a,
             b,
         )
-        target, source = [], []
-        for slot, row in enumerate(coordinates):
-            valid = np.flatnonzero(row >= 0)
-            i, j = (g.ravel() for g in np.meshgrid(valid, valid, indexing="ij"))
-            target.append(row[i] * n + row[j])
-            source.append((slot * 12 + i) * 12 + j)
-        self._scatter_stiffness = (join(target), join(source))
+        target, source, keep = _block_entries(coordinates, n)
+        elements = np.arange(len(coordinates))[:, None, None]
+        self._scatter_stiffness = (target[keep], (elements * 144 + source)[keep])
         # each element's 12 coordinates into an (n + 1)-square matrix whose last row and column
         # are zeros: where a coordinate is held or ground
         padded = np.where(coordinates >= 0, coordinates, n)
@@ -544,7 +547,7 @@ class ReducedTemplate:
 
     template: Template
     evaluator: Evaluator
-    callbacks: tuple[ca.Function, ...] = field(repr=False)  # kept alive with the template
+    callbacks: _Callbacks = field(repr=False)  # kept alive with the template
 
 
 TEMPLATES: StructureCache[ReducedTemplate] = StructureCache(size=64)
@@ -622,7 +625,7 @@ def _build(
     outer = _outer(v.x, v.p, z, gathered.objective, v.g, gathered.outputs)
     n_y, n_p, n_g = v.x.numel(), v.p.numel(), v.g.numel()
     evaluator = Evaluator(structure, function, layout, design_map, outer, v.parameters, n_y)
-    callbacks = _callbacks(evaluator, n_y, n_p, n_g)
+    callbacks = _Callbacks(evaluator, n_y, n_p, n_g)
     x, p = ca.MX.sym("x", n_y), ca.MX.sym("p", n_p)
     f, g = callbacks["fg"](x, p)
     z_mx = callbacks["eigen"](x, p)
@@ -643,10 +646,10 @@ def _build(
         solver_options=lambda plugin, options: _solver_options(callbacks, plugin, options),
         begin=evaluator.begin,
     )
-    return ReducedTemplate(template_, evaluator, tuple(callbacks.values()))
+    return ReducedTemplate(template_, evaluator, callbacks)
 
 
-def _solver_options(callbacks: dict, plugin: str, options: dict) -> dict[str, Any]:
+def _solver_options(callbacks: _Callbacks, plugin: str, options: dict) -> dict[str, Any]:
     """The derivative Functions `plugin` takes; the Hessian unless a quasi-Newton one is
     asked for."""
     if plugin not in PLUGIN_OPTIONS:
@@ -670,72 +673,101 @@ def _solver_options(callbacks: dict, plugin: str, options: dict) -> dict[str, An
     return chosen
 
 
-def _callbacks(evaluator: Evaluator, n_y: int, n_p: int, n_g: int) -> dict[str, ca.Function]:
-    dense = ca.Sparsity.dense
-    xp = [(n_y, 1), (n_p, 1)]
-    upper_columns, upper_rows = np.tril_indices(n_y)  # the upper triangle, column by column
+class _Callbacks:
+    """The Functions the solvers call, each made on first use (a plugin takes only some):
+    f and g, their derivatives, the Hessian (full, or its upper triangle) and the eigenpairs.
+    They hold the evaluator and must live as long as any solver built on them."""
 
-    def fill_fg(inputs, outputs):
-        f, g = evaluator.objective_constraints(*inputs)
-        outputs[0][0] = f
-        outputs[1][:] = g
+    def __init__(self, evaluator: Evaluator, n_y: int, n_p: int, n_g: int) -> None:
+        self.evaluator, self.n_y, self.n_p, self.n_g = evaluator, n_y, n_p, n_g
+        self._made: dict[str, ca.Function] = {}
 
-    def fill_gradient(inputs, outputs):
-        first = evaluator.first(*inputs)
-        outputs[0][0] = first.objective
-        outputs[1][:] = first.gradient
+    def __getitem__(self, name: str) -> ca.Function:
+        if name not in self._made:
+            self._made[name] = getattr(self, f"_{name}")()
+        return self._made[name]
 
-    def fill_jacobian(inputs, outputs):
-        first = evaluator.first(*inputs)
-        outputs[0][:] = first.constraints
-        outputs[1][:] = first.jacobian.T.ravel()  # column-major
+    def _xp(self) -> list[tuple[int, int]]:
+        return [(self.n_y, 1), (self.n_p, 1)]
 
-    def fill_both(inputs, outputs):
-        first = evaluator.first(*inputs)
-        outputs[0][0] = first.objective
-        outputs[1][:] = first.gradient
-        outputs[2][:] = first.constraints
-        outputs[3][:] = first.jacobian.T.ravel()
+    def _fg(self) -> ca.Function:
+        evaluator, n_y, n_p, n_g = self.evaluator, self.n_y, self.n_p, self.n_g
 
-    def fill_hessian(inputs, outputs):
-        y, p, sigma, lam = inputs
-        outputs[0][:] = evaluator.hessian(y, p, float(sigma[0]), lam).ravel()
+        def fill(inputs, outputs):
+            f, g = evaluator.objective_constraints(*inputs)
+            outputs[0][0] = f
+            outputs[1][:] = g
 
-    def fill_upper(inputs, outputs):
-        y, p, sigma, lam = inputs
-        hessian = evaluator.hessian(y, p, float(sigma[0]), lam)
-        outputs[0][:] = hessian[upper_rows, upper_columns]
+        def reverse(name, inames, onames, opts):  # IPOPT's multipliers at the end
+            x, p = ca.MX.sym("x", n_y), ca.MX.sym("p", n_p)
+            f, g = ca.MX.sym("f"), ca.MX.sym("g", n_g)
+            f_bar, g_bar = ca.MX.sym("f_bar"), ca.MX.sym("g_bar", n_g)
+            _, gradient, _, jacobian = self["jac_fg"](x, p)
+            x_bar = gradient * f_bar + ca.mtimes(jacobian.T, g_bar)
+            return ca.Function(
+                name, [x, p, f, g, f_bar, g_bar], [x_bar, ca.MX(n_p, 1)], inames, onames, opts
+            )
 
-    def fill_eigen(inputs, outputs):
-        outputs[0][:] = evaluator.point(*inputs).z
+        return _BufferCallback("fg", self._xp(), [_dense(1), _dense(n_g)], fill, reverse)
 
-    callbacks: dict[str, ca.Function] = {}
-    callbacks["jac_fg"] = _BufferCallback(
-        "jac_fg", xp, [dense(1, 1), dense(n_y, 1), dense(n_g, 1), dense(n_g, n_y)], fill_both
-    )
+    def _grad_f(self) -> ca.Function:
+        def fill(inputs, outputs):
+            first = self.evaluator.first(*inputs)
+            outputs[0][0] = first.objective
+            outputs[1][:] = first.gradient
 
-    def reverse(name, inames, onames, opts):
-        x, p = ca.MX.sym("x", n_y), ca.MX.sym("p", n_p)
-        f, g = ca.MX.sym("f"), ca.MX.sym("g", n_g)
-        f_bar, g_bar = ca.MX.sym("f_bar"), ca.MX.sym("g_bar", n_g)
-        _, gradient, _, jacobian = callbacks["jac_fg"](x, p)
-        x_bar = gradient * f_bar + ca.mtimes(jacobian.T, g_bar)
-        return ca.Function(
-            name, [x, p, f, g, f_bar, g_bar], [x_bar, ca.MX(n_p, 1)], inames, onames, opts
-        )
+        return _BufferCallback("grad_f", self._xp(), [_dense(1), _dense(self.n_y)], fill)
 
-    callbacks["fg"] = _BufferCallback("fg", xp, [dense(1, 1), dense(n_g, 1)], fill_fg, reverse)
-    callbacks["grad_f"] = _BufferCallback("grad_f", xp, [dense(1, 1), dense(n_y, 1)], fill_gradient)
-    callbacks["jac_g"] = _BufferCallback(
-        "jac_g", xp, [dense(n_g, 1), dense(n_g, n_y)], fill_jacobian
-    )
-    hessian_in = [*xp, (1, 1), (n_g, 1)]
-    callbacks["hess"] = _BufferCallback("hess_l", hessian_in, [dense(n_y, n_y)], fill_hessian)
-    callbacks["hess_triu"] = _BufferCallback(
-        "hess_l", hessian_in, [ca.Sparsity.upper(n_y)], fill_upper
-    )
-    callbacks["eigen"] = _BufferCallback("eigen", xp, [dense(evaluator.nz, 1)], fill_eigen)
-    return callbacks
+    def _jac_g(self) -> ca.Function:
+        def fill(inputs, outputs):
+            first = self.evaluator.first(*inputs)
+            outputs[0][:] = first.constraints
+            outputs[1][:] = first.jacobian.T.ravel()  # column-major
+
+        shapes = [_dense(self.n_g), _dense(self.n_g, self.n_y)]
+        return _BufferCallback("jac_g", self._xp(), shapes, fill)
+
+    def _jac_fg(self) -> ca.Function:
+        def fill(inputs, outputs):
+            first = self.evaluator.first(*inputs)
+            outputs[0][0] = first.objective
+            outputs[1][:] = first.gradient
+            outputs[2][:] = first.constraints
+            outputs[3][:] = first.jacobian.T.ravel()
+
+        n_y, n_g = self.n_y, self.n_g
+        shapes = [_dense(1), _dense(n_y), _dense(n_g), _dense(n_g, n_y)]
+        return _BufferCallback("jac_fg", self._xp(), shapes, fill)
+
+    def _hessian_in(self) -> list[tuple[int, int]]:
+        return [*self._xp(), (1, 1), (self.n_g, 1)]
+
+    def _hess(self) -> ca.Function:
+        def fill(inputs, outputs):
+            y, p, sigma, lam = inputs
+            outputs[0][:] = self.evaluator.hessian(y, p, float(sigma[0]), lam).ravel()
+
+        return _BufferCallback("hess_l", self._hessian_in(), [_dense(self.n_y, self.n_y)], fill)
+
+    def _hess_triu(self) -> ca.Function:
+        columns, rows = np.tril_indices(self.n_y)  # the upper triangle, column by column
+
+        def fill(inputs, outputs):
+            y, p, sigma, lam = inputs
+            outputs[0][:] = self.evaluator.hessian(y, p, float(sigma[0]), lam)[rows, columns]
+
+        upper = [ca.Sparsity.upper(self.n_y)]
+        return _BufferCallback("hess_l", self._hessian_in(), upper, fill)
+
+    def _eigen(self) -> ca.Function:
+        def fill(inputs, outputs):
+            outputs[0][:] = self.evaluator.point(*inputs).z
+
+        return _BufferCallback("eigen", self._xp(), [_dense(self.evaluator.nz)], fill)
+
+
+def _dense(rows: int, columns: int = 1) -> ca.Sparsity:
+    return ca.Sparsity.dense(rows, columns)
 
 
 # --- one problem ------------------------------------------------------------------------------
