@@ -78,8 +78,7 @@ REFERENCE = "reference"  # the NLP parameter: the start's tracked shapes, which 
 PLUGIN_OPTIONS: dict[str, tuple[str, ...]] = {
     "ipopt": ("grad_f", "jac_g", "hess_lag"),
     "sqpmethod": ("jac_fg", "hess_lag"),
-    "feasiblesqpmethod": ("grad_f", "jac_g", "hess_lag"),
-    "bonmin": ("grad_f", "jac_g", "hess_lag"),
+    "bonmin": ("grad_f", "jac_g", "hess_lag"),  # (feasiblesqpmethod takes other signatures)
 }
 TRIANGULAR_HESSIAN = {"ipopt", "bonmin"}  # plugins that read the upper triangle
 

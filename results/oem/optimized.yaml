@@ -1,5 +1,5 @@
 # Written by `mountopt solve` from oem.yaml: the design values below
-# are the solution (status: optimal, solver ipopt, F1 = 0.996211).
+# are the solution (status: optimal, solver sqp, F1 = 0.996211).
 # Everything else is as in the original file.
 # OEM four-cylinder engine on three rubber mounts, on an elastic (rigid-body) car body that
 # rests on four bushings. Data: Wu, Lin & Su, "Modal and optimization analysis of a
@@ -37,20 +37,20 @@ mounts:                          # every elastic element: engine mounts and body
   # deg for every mount, whose cosines make u, v, w = X, Y, Z.
   - name: left
     connects: [engine, body]     # two bodies, or a body and ground
-    position: [1092.87954004, -140.200026328, 282.399987529]
+    position: [1092.87959505, -140.2, 282.4]
     # CORRECTED (Table 6): ku is printed as 400.00; the bounds 28 < Ku1 < 52 are +-30 % of 40,
     # as every other bound is +-30 % of its table value, so 400 is a typo for 40.
-    stiffness: [28.0000195587, 207.999970784, 163.181496098]    # ku, kv, kw along the mount's local u, v, w axes
+    stiffness: [28, 208, 163.181543125]    # ku, kv, kw along the mount's local u, v, w axes
     orientation: {u: [0, 90, -90], v: [-90, 0, 90], w: [90, -90, 0]}
   - name: right
     connects: [engine, body]
-    position: [1973.40001281, -62.7000103383, 327.600003815]
-    stiffness: [86.4352813613, 116.200002495, 91.200640755]
+    position: [1973.4, -62.7, 327.6]
+    stiffness: [86.4353343931, 116.2, 91.2006531498]
     orientation: {u: [0, 90, -90], v: [-90, 0, 90], w: [90, -90, 0]}
   - name: rear
     connects: [engine, body]
-    position: [1359.49999456, 164.100022893, -107.260746206]
-    stiffness: [27.3000349847, 228.799981827, 153.128929535]
+    position: [1359.5, 164.1, -107.260673244]
+    stiffness: [27.3, 228.8, 153.128953456]
     orientation: {u: [0, 90, -90], v: [-90, 0, 90], w: [90, -90, 0]}
   # Body bushings, Table 5: the same stiffness in X, Y and Z, axes aligned with the vehicle.
   - {name: left_front,  connects: [body, ground], position: [538.80, -748.30, 22.80],  stiffness: [21.2, 21.2, 21.2]}
@@ -96,7 +96,8 @@ optimization:
     decoupling: {weight: 1.0}    # F1 = 6 - sum of the six decoupling rates (Eq. 41)
     # F2 (Eq. 42): the car body's CG displacement amplitude under `excitation`; see README.
     body_response: {weight: 0.0, excitation: idle, body: body}
-  solver: {name: ipopt, options: {}}   # options pass through to CasADi's nlpsol
+  # name: sqp and transcription: reduced unless given; options pass through to nlpsol
+  solver: {options: {}}
 
 excitations:
   # ASSUMED, not from the paper (it gives no magnitudes): at the 750 rpm idle of a four-cylinder
