@@ -28,7 +28,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from baselines import BaselineRun
+from baselines import BaselineRun, baseline_run
 from scipy.optimize import Bounds, linear_sum_assignment, minimize
 
 from mountopt.analysis.modal import assign
@@ -316,13 +316,7 @@ def run_slsqp(
         constraints=[{"type": "ineq", "fun": model.slack, "jac": model.slack_jacobian}],
         options={"maxiter": max_iterations, "ftol": ftol},
     )
-    return BaselineRun(
-        np.asarray(result.x),
-        model.evaluations,
-        int(result.nit),
-        str(result.message),
-        result.success,
-    )
+    return baseline_run(result, model)
 
 
 def analytic_slsqp(

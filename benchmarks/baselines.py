@@ -206,10 +206,11 @@ def slsqp_fd(
         ],
         options={"maxiter": max_iterations, "ftol": accuracy},
     )
-    return _baseline_run(result, model)
+    return baseline_run(result, model)
 
 
-def _baseline_run(result, model: ModalModel) -> BaselineRun:
+def baseline_run(result, model) -> BaselineRun:
+    """A SciPy result as a BaselineRun; `model` counts its evaluations."""
     return BaselineRun(
         np.asarray(result.x),
         model.evaluations,
@@ -265,4 +266,4 @@ def evolution(
             vectorized=vectorized,
             updating="deferred" if vectorized else "immediate",
         )
-    return _baseline_run(result, model)
+    return baseline_run(result, model)

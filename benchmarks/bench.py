@@ -272,6 +272,7 @@ def run(quick: bool, environment: dict[str, str]) -> dict[str, Any]:
         ("scaling", "2. cost against problem size", sections.scaling),
         ("batch", "batch modal analysis", sections.batch),
         ("multi_start", "multi-start", sections.multistart),
+        ("build_alternatives", "build-cost alternatives", sections.build_alternatives),
     )
     load = {"start": os.getloadavg()[0]}
     for key, title, function in steps:

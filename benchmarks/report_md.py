@@ -358,6 +358,58 @@ def startup(results: dict[str, Any]) -> list[str]:
     ]
 
 
+ALTERNATIVE_LABELS = {
+    "system_mx_build": "system function: MX, one element function mapped (used)",
+    "system_sx_expand": "system function: the same expanded to SX",
+    "system_mx_evaluation_us": "one evaluation of M, K, D, MX (us)",
+    "system_sx_evaluation_us": "one evaluation of M, K, D, SX (us)",
+    "element_jacobian_build": "an element's dK/dq by CasADi's jacobian",
+    "element_jacobian_cse_build": "the same with common subexpressions merged (cse)",
+    "element_jacobian_instructions": "its instructions",
+    "element_jacobian_cse_instructions": "its instructions with cse",
+    "element_deflection_build (used)": "W and dW/dr of an element, dK in closed form (used)",
+    "reduced_criteria_hessian_load": "the reduced criteria's Hessian Function loaded from disk "
+    "(its build is inside the cold prepare above)",
+    "full_ipopt_solver_build": "full-space IPOPT solver built (symbolic Hessian)",
+    "full_ipopt_solver_load": "the same loaded from disk (used by the disk cache)",
+}
+
+# Measured while choosing (oem.yaml, this machine, CPU time at load averages of 5 to 8; not
+# rerun by `make bench`, which measures the ones above).
+EARLIER = [
+    "casadi.rootfinder on the eigen-residuals, numpy's eigenpairs as its guess, CasADi's "
+    "implicit derivatives (exact Hessian): the IPOPT solver took 198 ms to build and 92 ms to "
+    "solve (15 iterations); with a limited-memory Hessian 59 ms and 76 ms (30 iterations)",
+    "a Python Callback with analytic Jacobian (DM interface) and IPOPT's limited-memory "
+    "Hessian: 31 iterations and 60 ms on oem; on 96 variables infeasible after 1114 iterations",
+    "the Hessian of the eigen-residuals' Lagrangian in (x, z) by symbolic differentiation: 50 ms "
+    "to build on oem, 620 ms on 96 variables; assembled from the block structure instead, it "
+    "costs the criteria's small Hessian and one element's W and dW/dr",
+    "d vec(K)/dx by CasADi's jacobian of the system function: 2-6 ms on oem, 100 ms on 96 "
+    "variables; from each element's W in closed form instead, nothing to build per structure",
+    "exact-Hessian SQP without a reduced space: stalls (sqpmethod-exact row of the solver "
+    "table); sqpmethod with eigen-clip convexification: fails at the first QP",
+    "zero-copy buffers (`eval_buffer`) against DM arguments in the callbacks: 2 us against about "
+    "60 us per call",
+]
+
+
+def alternatives(results: dict[str, Any]) -> list[str]:
+    rows = [[ALTERNATIVE_LABELS.get(k, k), f"{v:.3g}"] for k, v in results.items()]
+    return [
+        "## Build-cost alternatives",
+        "",
+        "oem.yaml, measured in this run (ms, medians, unless marked):",
+        "",
+        *table(["alternative", "value"], rows),
+        "",
+        "Measured while choosing the reduced transcription (not rerun here):",
+        "",
+        *[f"- {line}." for line in EARLIER],
+        "",
+    ]
+
+
 def render(document: dict[str, Any]) -> str:
     lines = [
         *header(document),
@@ -366,6 +418,7 @@ def render(document: dict[str, Any]) -> str:
         *scaling_comparison(document["scaled_vs_unscaled"]),
         *scaling(document["scaling"], document.get("growth", {})),
         *throughput(document["batch"], document["multi_start"]),
+        *(alternatives(document["build_alternatives"]) if "build_alternatives" in document else []),
         *startup(document["startup"]),
         "## Reproduce",
         "",

@@ -587,3 +587,68 @@ def _band(prepared: Prepared) -> list[float]:
 def _separation(prepared: Prepared) -> float | None:
     separation = prepared.settings.criterion(Separation)
     return separation.min_hz if separation else None
+
+
+# --- what a build could be: the alternatives measured -------------------------------------
+
+
+def _median_ms(function: Callable[[], Any], runs: int) -> float:
+    return 1e3 * repeat(function, runs)[0].median
+
+
+def build_alternatives(budget: Budget, log: Callable[[str], None]) -> dict[str, Any]:
+    """oem.yaml: each build-cost alternative against the one mountopt uses (ms, medians)."""
+    import casadi as ca
+
+    from mountopt import model
+    from mountopt.numeric import Buffered, dense
+    from mountopt.schema import load_problem
+
+    log("  build alternatives")
+    runs = max(3, budget.startup_repeats)
+    problem = load_problem(OEM)
+    prepared = prepare(problem)
+    system = prepared.system
+    layout = system.layout
+    mx = model._build_function(problem, layout)
+    values = system.parameters.nominal
+    results: dict[str, Any] = {
+        "system_mx_build": _median_ms(lambda: model._build_function(problem, layout), runs),
+        "system_sx_expand": _median_ms(mx.expand, runs),
+    }
+    mx_buffer, sx_buffer = Buffered(dense(mx)), Buffered(dense(mx.expand()))
+    results["system_mx_evaluation_us"] = 1e3 * _median_ms(lambda: mx_buffer(values), 200)
+    results["system_sx_evaluation_us"] = 1e3 * _median_ms(lambda: sx_buffer(values), 200)
+
+    def element_jacobian(options: dict) -> ca.Function:
+        mount, cg_a, cg_b = (ca.SX.sym(n, k) for n, k in (("m", 16), ("a", 3), ("b", 3)))
+        stiffness = model.element_matrices()(mount, cg_a, cg_b)[0]
+        jacobian = ca.jacobian(ca.vec(stiffness), mount[:6])
+        return ca.Function("dk", [mount, cg_a, cg_b], [jacobian], options)
+
+    results["element_jacobian_build"] = _median_ms(lambda: element_jacobian({}), runs)
+    results["element_jacobian_cse_build"] = _median_ms(
+        lambda: element_jacobian({"cse": True}), runs
+    )
+    results["element_jacobian_instructions"] = element_jacobian({}).n_instructions()
+    results["element_jacobian_cse_instructions"] = element_jacobian({"cse": True}).n_instructions()
+    results["element_deflection_build (used)"] = _median_ms(
+        lambda: (model.ELEMENT_FUNCTIONS.clear(), model.element_deflection()), runs
+    )
+    hessian = prepared.transcription.evaluator._hessian.function
+    saved = hessian.serialize()
+    results["reduced_criteria_hessian_load"] = _median_ms(
+        lambda: ca.Function.deserialize(saved), runs
+    )
+    full = prepare(problem, "ipopt", transcription="full")
+    with tempfile.TemporaryDirectory() as folder:
+        path = os.path.join(folder, "solver.casadi")
+
+        def build_full() -> Any:
+            clear_caches()
+            return create_solver(full)
+
+        results["full_ipopt_solver_build"] = _median_ms(build_full, runs)
+        build_full().save(path)
+        results["full_ipopt_solver_load"] = _median_ms(lambda: ca.Function.load(path), runs)
+    return results

@@ -6,8 +6,7 @@ The names below load with their modules on first use, so that `import mountopt` 
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import Any
+from .lazy import exports
 
 __version__ = "0.1.0"  # the one place; pyproject.toml reads it
 
@@ -25,9 +24,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'mountopt' has no attribute {name!r}")
-    value = getattr(import_module(f".{_EXPORTS[name]}", __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = exports(__name__, _EXPORTS, globals())

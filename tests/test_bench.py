@@ -49,6 +49,7 @@ SECTIONS = (
     "## 2. Cost against problem size",
     "## Batch evaluation",
     "## Multi-start",
+    "## Build-cost alternatives",
     "## Start-up",
 )
 
@@ -70,7 +71,14 @@ def quick_run(tmp_path_factory) -> Path:
 def test_the_quick_benchmark_writes_json_with_every_section(quick_run):
     document = json.loads((quick_run / "bench.json").read_text())
     assert document["mode"] == "quick"
-    for key in ("machine", "same_problem", "scaled_vs_unscaled", "scaling", "batch"):
+    for key in (
+        "machine",
+        "same_problem",
+        "scaled_vs_unscaled",
+        "scaling",
+        "batch",
+        "build_alternatives",
+    ):
         assert key in document
     assert {"cpu", "cores", "python", "casadi", "numpy", "scipy", "ipopt"} <= set(
         document["machine"]

@@ -10,8 +10,7 @@ where the file has it, the line.
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import Any
+from ..lazy import exports
 
 # Loaded on first use: the criteria import `schema.fields`, and `convert` imports the
 # criteria, so this package's own import must not pull `convert` in.
@@ -26,9 +25,4 @@ _EXPORTS = {
 __all__ = ["DESIGN_PATH", "load_problem", "problem_from_document", "write_design_values"]
 
 
-def __getattr__(name: str) -> Any:
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'mountopt.schema' has no attribute {name!r}")
-    value = getattr(import_module(f".{_EXPORTS[name]}", __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = exports(__name__, _EXPORTS, globals())

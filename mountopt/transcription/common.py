@@ -16,7 +16,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..analysis.tracked import Tracking
+from ..analysis.tracked import DesignAnalysis, Tracking, analyse_design
 from ..criteria import REGISTRY
 from ..criteria.base import Block, Criterion, Data, Numbers, Setup, SymbolicModel
 from ..model import Topology
@@ -231,3 +231,35 @@ def numbers(
                 lbg[template.constraints[name]] = lower
                 ubg[template.constraints[name]] = upper
     return Nlp(template, lbx, ubx, lbg, ubg, np.zeros(n_x), p0)
+
+
+@dataclass(frozen=True)
+class Transcribed:
+    """One problem's NLP in a transcription: its setup, criteria, structure and `Nlp`."""
+
+    setup: Setup
+    criteria: tuple[Criterion, ...]
+    structure: Structure
+    nlp: Nlp
+
+    @property
+    def template(self) -> Template:
+        return self.nlp.template
+
+    def analysis(self, design: np.ndarray, analysis: DesignAnalysis | None) -> DesignAnalysis:
+        """The numeric analysis of a normalized design (`analysis`, when the caller has it)."""
+        if analysis is not None:
+            return analysis
+        setup = self.setup
+        p = setup.space.parameters(design, setup.system.parameters.nominal)
+        return analyse_design(setup.system, p, setup.tracking)
+
+    def initial_point(self, design: np.ndarray, analysis: DesignAnalysis) -> np.ndarray:
+        """An NLP point with the design and the criteria's own variables' starting values."""
+        x = np.zeros(self.nlp.size[0])
+        blocks = self.template.variables
+        x[blocks["design"]] = design
+        for criterion in self.criteria:
+            for name, values in criterion.initial(analysis, self.setup).items():
+                x[blocks[name]] = values
+        return x

@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
-from ..analysis.tracked import DesignAnalysis, analyse_design
+from ..analysis.tracked import DesignAnalysis
 from ..cache import StructureCache
 from ..criteria.base import Block, Criterion, Setup, SymbolicModel, labelled
 from .common import (
@@ -33,6 +33,7 @@ from .common import (
     Blocks,
     Kind,
     Structure,
+    Transcribed,
     core_sizes,
     core_values,
     gather,
@@ -131,18 +132,10 @@ def _build(structure: Structure, function: ca.Function, parameter_names: tuple[s
 
 
 @dataclass(frozen=True)
-class FullSpace:
-    """The full-space NLP of one problem: its setup, criteria, structure and `Nlp`."""
+class FullSpace(Transcribed):
+    """The full-space NLP of one problem."""
 
-    setup: Setup
-    criteria: tuple[Criterion, ...]
-    structure: Structure
-    nlp: Nlp
     kind: Kind = Kind.FULL
-
-    @property
-    def template(self) -> Template:
-        return self.nlp.template
 
     def started(self, design: np.ndarray) -> Nlp:
         """The NLP started from the warm start of a normalized design."""
@@ -170,19 +163,12 @@ class FullSpace:
         """The NLP point of a normalized design, from the numeric analysis (`analysis`, when
         the caller has it): each slot takes the mode that the assignment rule gives its
         direction."""
-        setup = self.setup
-        if analysis is None:
-            p = setup.space.parameters(design, setup.system.parameters.nominal)
-            analysis = analyse_design(setup.system, p, setup.tracking)
-        x = np.zeros(self.nlp.size[0])
+        analysis = self.analysis(design, analysis)
+        x = self.initial_point(design, analysis)
         blocks = self.template.variables
-        x[blocks["design"]] = design
         x[blocks["frequencies"]] = analysis.frequencies_hz
-        shapes = analysis.modal.shapes[:, analysis.indices] / setup.dof_scale[:, None]
+        shapes = analysis.modal.shapes[:, analysis.indices] / self.setup.dof_scale[:, None]
         x[blocks["shapes"]] = shapes.T.ravel()
-        for criterion in self.criteria:
-            for name, values in criterion.initial(analysis, setup).items():
-                x[blocks[name]] = values
         return x
 
 

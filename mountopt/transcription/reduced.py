@@ -48,7 +48,7 @@ import casadi as ca
 import numpy as np
 
 from ..analysis.modal import assign
-from ..analysis.tracked import DesignAnalysis, analyse_design
+from ..analysis.tracked import DesignAnalysis
 from ..cache import StructureCache
 from ..criteria.base import Block, Criterion, Setup, SymbolicModel
 from ..errors import InputError
@@ -59,6 +59,7 @@ from .common import (
     Blocks,
     Kind,
     Structure,
+    Transcribed,
     core_sizes,
     core_values,
     gather,
@@ -773,19 +774,11 @@ def _dense(rows: int, columns: int = 1) -> ca.Sparsity:
 
 
 @dataclass(frozen=True)
-class ReducedSpace:
-    """The reduced NLP of one problem: its setup, criteria, structure and `Nlp`."""
+class ReducedSpace(Transcribed):
+    """The reduced NLP of one problem, with the numeric side of its structure."""
 
-    setup: Setup
-    criteria: tuple[Criterion, ...]
-    structure: Structure
-    nlp: Nlp
-    evaluator: Evaluator = field(repr=False, compare=False)
+    evaluator: Evaluator = field(repr=False, compare=False, kw_only=True)
     kind: Kind = Kind.REDUCED
-
-    @property
-    def template(self) -> Template:
-        return self.nlp.template
 
     def _point(self, x: np.ndarray, p0: np.ndarray | None) -> _Point:
         return self.evaluator.point(np.asarray(x, float), self.nlp.p0 if p0 is None else p0)
@@ -810,17 +803,8 @@ class ReducedSpace:
     ) -> tuple[np.ndarray, np.ndarray]:
         """The NLP point of a normalized design and the shapes its slots start from: each
         slot takes the mode that the assignment rule gives its direction."""
-        setup = self.setup
-        if analysis is None:
-            p = setup.space.parameters(design, setup.system.parameters.nominal)
-            analysis = analyse_design(setup.system, p, setup.tracking)
-        x = np.zeros(self.nlp.size[0])
-        blocks = self.template.variables
-        x[blocks["design"]] = design
-        for criterion in self.criteria:
-            for name, values in criterion.initial(analysis, setup).items():
-                x[blocks[name]] = values
-        return x, analysis.modal.shapes[:, analysis.indices]
+        analysis = self.analysis(design, analysis)
+        return self.initial_point(design, analysis), analysis.modal.shapes[:, analysis.indices]
 
     def _with_reference(self, nlp: Nlp, shapes: np.ndarray) -> Nlp:
         return nlp.with_parameters({REFERENCE: shapes.T.ravel()})
@@ -841,6 +825,6 @@ def transcribe(setup: Setup, criteria: Sequence[Criterion]) -> ReducedSpace:
     system = setup.system
     built = template(structure, system.function, system.parameters.names, system.layout)
     nlp = numbers(setup, criteria, built.template, core_values(setup, structure))
-    transcription = ReducedSpace(setup, criteria, structure, nlp, built.evaluator)
+    transcription = ReducedSpace(setup, criteria, structure, nlp, evaluator=built.evaluator)
     start = setup.space.normalized(setup.space.initial)
     return replace(transcription, nlp=transcription.started(start, setup.initial))
