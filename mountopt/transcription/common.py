@@ -169,7 +169,8 @@ def variable_indices(x: ca.SX, expression: ca.SX) -> np.ndarray | None:
 @dataclass(frozen=True)
 class Vectors:
     """The NLP's vectors as the criteria's blocks left them: x, the rows of g (equalities,
-    then the inequalities that are not plain variables' bounds) and p."""
+    then the inequalities that are not plain variables' bounds) and p, with their names and
+    layout; `template` puts the transcription's own f, g and outputs with them."""
 
     x: ca.SX
     g: ca.SX
@@ -180,6 +181,52 @@ class Vectors:
     constraints: dict[str, slice]
     parameters: dict[str, slice]
     bounded: dict[str, np.ndarray]
+
+    def template(self, x: Any, p: Any, f: Any, g: Any, outputs: ca.Function, **extra) -> Template:
+        """The Template of these vectors' layout, with the NLP's own x, p, f, g and outputs
+        (SX: these vectors themselves; MX: symbols of the same sizes) and `extra` fields."""
+        return Template(
+            x=x,
+            p=p,
+            f=f,
+            g=g,
+            variable_names=self.variable_names,
+            constraint_names=self.constraint_names,
+            variables=self.variables,
+            constraints=self.constraints,
+            parameters=self.parameters,
+            bounded=self.bounded,
+            outputs=outputs,
+            **extra,
+        )
+
+
+def model_of(
+    structure: Structure,
+    core: Mapping[str, ca.SX],
+    design: ca.SX,
+    matrices: Sequence[ca.SX],
+    frequencies: ca.SX,
+    shapes: ca.SX,
+    energy: ca.SX,
+) -> SymbolicModel:
+    """What criteria see: the design, the model's p and `matrices` (M, K, D) on it, and the
+    tracked modes as the transcription holds them."""
+    mass, stiffness, damping = matrices
+    return SymbolicModel(
+        design=design,
+        p=model_parameters(structure, core, design),
+        mass=mass,
+        stiffness=stiffness,
+        damping=damping,
+        frequencies=frequencies,
+        shapes=shapes,
+        energy=energy,
+        tracking=structure.tracking,
+        dof_labels=structure.dof_labels,
+        dof_scale=core["dof_scale"],
+        residual_scale=core["omega2_ref"],
+    )
 
 
 def vectors(blocks: Blocks, parameters: Sequence[tuple[str, ca.SX]]) -> Vectors:

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..analysis.tracked import DesignAnalysis
 from ..cache import StructureCache
-from ..criteria.base import Block, Criterion, Setup, SymbolicModel, labelled
+from ..criteria.base import Block, Criterion, Setup, labelled
 from .common import (
     TWO_PI,
     Blocks,
@@ -38,6 +38,7 @@ from .common import (
     core_values,
     gather,
     in_registry_order,
+    model_of,
     model_parameters,
     numbers,
     structure_of,
@@ -77,20 +78,9 @@ def _build(structure: Structure, function: ca.Function, parameter_names: tuple[s
         energies.append(phi[tracking.rows[j]] * momentum[tracking.rows[j]])
         phis.append(phi)
     dof_labels = structure.dof_labels
-    model = SymbolicModel(
-        design=design,
-        p=model_parameters(structure, core, design),
-        mass=mass,
-        stiffness=stiffness,
-        damping=damping,
-        frequencies=frequency,
-        shapes=ca.horzcat(*phis),
-        energy=ca.vertcat(*energies),
-        tracking=tracking,
-        dof_labels=dof_labels,
-        dof_scale=s,
-        residual_scale=omega2_ref,
-    )
+    matrices = (mass, stiffness, damping)
+    shaped, energy = ca.horzcat(*phis), ca.vertcat(*energies)
+    model = model_of(structure, core, design, matrices, frequency, shaped, energy)
     directions = tracking.directions
     blocks = Blocks()
     blocks.variables += [
@@ -114,21 +104,8 @@ def _build(structure: Structure, function: ca.Function, parameter_names: tuple[s
     parameters = [(name, core[name]) for name, _ in core_sizes(structure)] + gathered.data
     v = vectors(gathered.blocks, parameters)
     outputs = gathered.outputs
-    return Template(
-        x=v.x,
-        p=v.p,
-        f=gathered.objective,
-        g=v.g,
-        variable_names=v.variable_names,
-        constraint_names=v.constraint_names,
-        variables=v.variables,
-        constraints=v.constraints,
-        parameters=v.parameters,
-        bounded=v.bounded,
-        outputs=ca.Function(
-            "outputs", [v.x, v.p], list(outputs.values()), ["x", "p"], list(outputs)
-        ),
-    )
+    function = ca.Function("outputs", [v.x, v.p], list(outputs.values()), ["x", "p"], list(outputs))
+    return v.template(v.x, v.p, gathered.objective, v.g, function)
 
 
 @dataclass(frozen=True)

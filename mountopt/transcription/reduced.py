@@ -50,7 +50,7 @@ import numpy as np
 from ..analysis.modal import assign
 from ..analysis.tracked import DesignAnalysis
 from ..cache import StructureCache
-from ..criteria.base import Block, Criterion, Setup, SymbolicModel
+from ..criteria.base import Block, Criterion, Setup
 from ..errors import InputError
 from ..model import Layout, element_deflection, numeric_system
 from ..numeric import Buffered
@@ -64,6 +64,7 @@ from .common import (
     core_values,
     gather,
     in_registry_order,
+    model_of,
     model_parameters,
     numbers,
     structure_of,
@@ -593,24 +594,10 @@ def _build(
     core = {name: ca.SX.sym(name, size) for name, size in core_sizes(structure)}
     design = ca.SX.sym("x", len(structure.design))
     frequencies, shapes = ca.SX.sym("f", m), ca.SX.sym("phi", n, m)
-    p_model = model_parameters(structure, core, design)
-    mass, stiffness, damping = function(p_model)
-    momentum = mass @ shapes
+    matrices = function(model_parameters(structure, core, design))
+    momentum = matrices[0] @ shapes
     energy = ca.vertcat(*[shapes[r, j] * momentum[r, j] for j, r in enumerate(tracking.rows)])
-    model = SymbolicModel(
-        design=design,
-        p=p_model,
-        mass=mass,
-        stiffness=stiffness,
-        damping=damping,
-        frequencies=frequencies,
-        shapes=shapes,
-        energy=energy,
-        tracking=tracking,
-        dof_labels=structure.dof_labels,
-        dof_scale=core["dof_scale"],
-        residual_scale=core["omega2_ref"],
-    )
+    model = model_of(structure, core, design, matrices, frequencies, shapes, energy)
     blocks = Blocks(
         variables=[Block("design", design, tuple(parameter_names[i] for i in structure.design))]
     )
@@ -631,18 +618,12 @@ def _build(
     z_mx = callbacks["eigen"](x, p)
     outputs = outer["outputs"](x, p, z_mx)
     names = outer["outputs"].name_out()
-    template_ = Template(
-        x=x,
-        p=p,
-        f=f,
-        g=g,
-        variable_names=v.variable_names,
-        constraint_names=v.constraint_names,
-        variables=v.variables,
-        constraints=v.constraints,
-        parameters=v.parameters,
-        bounded=v.bounded,
-        outputs=ca.Function("outputs", [x, p], outputs, ["x", "p"], names),
+    template_ = v.template(
+        x,
+        p,
+        f,
+        g,
+        ca.Function("outputs", [x, p], outputs, ["x", "p"], names),
         solver_options=lambda plugin, options: _solver_options(callbacks, plugin, options),
         begin=evaluator.begin,
     )
