@@ -379,10 +379,35 @@ def solve(
         nlp = transcription.started(design)
     if parameter is not None:
         nlp = nlp.with_parameters({EPSILON: parameter})
+    run = _run(prepared, solver, nlp)
+    successor = solvers.fallback(prepared.settings.solver.name)
+    if successor is not None and run.status in (Status.NOT_CONVERGED, Status.FAILED):
+        # the preset's successor from the same start: its solver is built (and kept) too
+        settings = replace(
+            prepared.settings, solver=replace(prepared.settings.solver, name=successor)
+        )
+        taking_over = replace(prepared, settings=settings)
+        begin = time.perf_counter()
+        successor_solver = create_solver(taking_over)
+        build_s += time.perf_counter() - begin
+        first, run = run, _run(taking_over, successor_solver, nlp)
+        run = replace(
+            run,
+            iterations=first.iterations + run.iterations,
+            wall_s=first.wall_s + run.wall_s,
+            evaluations=first.evaluations + run.evaluations,
+            return_status=f"{run.return_status} ({prepared.settings.solver.name} stopped short: "
+            f"{first.return_status} after {first.iterations} iterations; {successor} from the "
+            "same start)",
+        )
+        prepared = taking_over
+    return verify(prepared, run, build_s, nlp)
+
+
+def _run(prepared: Prepared, solver: ca.Function, nlp: Nlp) -> solvers.SolverRun:
     if nlp.template.begin is not None:
         nlp.template.begin(nlp.p0)
-    run = solvers.run(solver, prepared.settings.solver.name, nlp.solver_arguments())
-    return verify(prepared, run, build_s, nlp)
+    return solvers.run(solver, prepared.settings.solver.name, nlp.solver_arguments())
 
 
 def _better(candidate: Solution, best: Solution | None) -> bool:

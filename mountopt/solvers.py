@@ -50,11 +50,14 @@ class Status(StrEnum):
 
 @dataclass(frozen=True)
 class Preset:
-    """A named solver configuration: a CasADi nlpsol plugin and its default options."""
+    """A named solver configuration: a CasADi nlpsol plugin and its default options, and the
+    preset that takes over from the same start where this one stops short (not converged or
+    failed; an infeasible end is a result, not a stop)."""
 
     plugin: str
     options: dict[str, Any]
     description: str
+    fallback: str | None = None
 
 
 _QUIET_SQP = {
@@ -87,10 +90,13 @@ PRESETS: dict[str, Preset] = {
             **_QPOASES,
             "hessian_approximation": "exact",
             "elastic_mode": True,  # an infeasible QP relaxes; no feasible point ends the solve
-            "max_iter": 300,
+            "max_iter": 150,
         },
         "CasADi SQP, exact Hessian, qpOASES, elastic mode: Newton steps on the design (the "
-        "reduced transcription's default)",
+        "reduced transcription's default); IPOPT takes over where it stops short",
+        # Newton steps without convexification stall where the optimum is not isolated (a
+        # flat F1); convexified, they take 10 to 30 times the iterations everywhere else.
+        fallback="ipopt",
     ),
     "uno": Preset(
         "uno",
@@ -126,6 +132,12 @@ class SolverRun:
     objective: float | None
     message: str = ""
     evaluations: int = 0
+
+
+def fallback(name: str) -> str | None:
+    """The preset that takes over where `name` stops short, if any."""
+    preset = PRESETS.get(name)
+    return None if preset is None else preset.fallback
 
 
 def _merge(base: dict, override: dict) -> dict:

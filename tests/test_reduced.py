@@ -172,3 +172,24 @@ def test_a_design_of_a_body_parameter_is_named_in_the_reduced_transcription(oem)
     with pytest.raises(InputError, match="mount positions, stiffnesses and loss factors"):
         prepare(problem, transcription="reduced")
     assert solve(prepare(problem, transcription="full")).status in ("optimal", "not_converged")
+
+
+def test_where_sqp_stops_short_ipopt_takes_over_from_the_same_start(oem):
+    """With three engine DOFs free and a wide band, F1 is flat at its optimum (not an isolated
+    point): Newton steps without convexification cycle there, and IPOPT finishes."""
+    from mountopt.criteria import Band, Decoupling
+    from mountopt.problem import Variant
+
+    settings = replace(
+        oem.optimization, variant="partial", criteria=(Band(1.0, 40.0), Decoupling())
+    )
+    partial = replace(
+        oem,
+        variants=(Variant("partial", {"engine": ("z", "rx", "ry")}),),
+        optimization=settings,
+    )
+    solution = solve(prepare(partial))
+    reference = solve(prepare(partial, "ipopt", transcription="full"))
+    assert solution.status == reference.status == "optimal"
+    assert solution.solver == "ipopt" and "sqp stopped short" in solution.return_status
+    assert solution.optimal.decoupling == pytest.approx(reference.optimal.decoupling, abs=1e-6)

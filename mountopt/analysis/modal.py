@@ -153,7 +153,10 @@ def mode_labels(energy: np.ndarray, dof_labels: tuple[str, ...], first: str | No
     taken = assign(energy[first_rows]) if first_rows else np.array([], int)
     labels[taken] = first_rows
     other_rows = [k for k in range(len(dof_labels)) if k not in set(first_rows)]
-    free_modes = np.setdiff1d(np.arange(energy.shape[1]), taken)
+    # the modes `first`'s DOFs did not take (np.setdiff1d would load numpy.ma: 0.1 s at start-up)
+    free = np.ones(energy.shape[1], bool)
+    free[taken] = False
+    free_modes = np.flatnonzero(free)
     if other_rows:
         labels[free_modes[assign(energy[np.ix_(other_rows, free_modes)])]] = other_rows
     return labels

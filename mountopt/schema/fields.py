@@ -64,7 +64,7 @@ NumberOrVector = Annotated[float, BeforeValidator(finite_number)] | list[Number]
 class StrictModel(BaseModel):
     """Unknown keys are errors, with a suggestion for the likely typo."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
     @model_validator(mode="before")
     @classmethod
