@@ -9,12 +9,9 @@ feasiblesqpmethod, ...), with the problem file's `solver.options` merged over th
 from __future__ import annotations
 
 import copy
-import multiprocessing
 import os
-import signal
 import sys
 import time
-import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
@@ -266,6 +263,8 @@ def _child(connection, function: Callable, args: tuple, stdout_to: int | None) -
     try:
         connection.send(("ok", function(*args)))
     except BaseException as error:  # report every failure to the parent, then exit
+        import traceback
+
         connection.send(("error", error, traceback.format_exc()))
     finally:
         connection.close()
@@ -281,6 +280,8 @@ def isolated(
     caller down. Exceptions from the child are re-raised; a dead child raises SolverCrash.
     `stdout_to` is a file descriptor that takes the child's stdout (solvers print there).
     `meanwhile` runs in the parent while the child works (on the other core)."""
+    import multiprocessing  # here, not at start-up: `modes` and `check` never fork a solver
+
     if "fork" not in multiprocessing.get_all_start_methods():
         if meanwhile is not None:
             meanwhile()
@@ -299,6 +300,8 @@ def isolated(
     child.join()
     if message is None:
         code = child.exitcode or 0
+        import signal
+
         cause = f"signal {signal.Signals(-code).name}" if code < 0 else f"exit code {code}"
         raise SolverCrash(f"the solver process died ({cause}) in pid {child.pid}")
     if message[0] == "error":

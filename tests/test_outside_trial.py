@@ -178,7 +178,7 @@ def test_a_bad_body_named_like_a_model_class_is_named_in_full(tmp_path):
 
 
 def test_without_fork_the_meanwhile_work_still_runs(monkeypatch):
-    monkeypatch.setattr(solvers.multiprocessing, "get_all_start_methods", lambda: ["spawn"])
+    monkeypatch.setattr("multiprocessing.get_all_start_methods", lambda: ["spawn"])
     done = []
     assert solvers.isolated(sum, [1, 2], meanwhile=lambda: done.append(True)) == 3
     assert done == [True]

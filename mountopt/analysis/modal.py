@@ -11,7 +11,6 @@ mode's dominant DOF, outputs show both.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -266,6 +265,8 @@ def batch_analysis(system: System, parameters: np.ndarray, threads: int = 2) -> 
         for start in starts:
             analyse_chunk(start)
     else:
+        from concurrent.futures import ThreadPoolExecutor
+
         with ThreadPoolExecutor(min(threads, len(starts))) as pool:
             list(pool.map(analyse_chunk, starts))
     return BatchModes(system.dof_labels, frequencies, energy)

@@ -8,9 +8,7 @@ start-up would otherwise pay for it.
 from __future__ import annotations
 
 import io
-import multiprocessing
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from functools import cache
 from pathlib import Path
 
@@ -40,6 +38,9 @@ def draw_all(jobs: list[tuple[Callable[..., Path], tuple]]) -> list[Path]:
     """Draws several figures, `function(*arguments)` each, two at a time in forked processes
     where the platform forks (a figure is about 0.4 s of single-threaded drawing, and the
     machine has a core to spare). Returns the paths in the order of `jobs`."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
     if len(jobs) < 2 or "fork" not in multiprocessing.get_all_start_methods():
         return [function(*arguments) for function, arguments in jobs]
     context = multiprocessing.get_context("fork")
