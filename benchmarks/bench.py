@@ -7,7 +7,8 @@ everything works; `--out DIR` writes elsewhere.
 The benchmark process runs with OPENBLAS_NUM_THREADS=1 unless the caller set it: on this
 2-core machine OpenBLAS threads make SciPy's SLSQP several times slower on these tiny
 matrices, and the comparison should favour no one. The console-script timings use the
-caller's own environment.
+caller's own environment (with bytecode caches allowed), each command run once uncounted
+first.
 """
 
 from __future__ import annotations
@@ -338,7 +339,9 @@ def solver_chatter_discarded() -> Iterator[None]:
 
 def main(argv: list[str] | None = None) -> int:
     options = arguments(argv)
-    environment = dict(os.environ)
+    # The console-script runs keep the caller's environment, except that Python may use and
+    # write its bytecode caches, as an installed package has them (pip compiles on install).
+    environment = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     with solver_chatter_discarded():

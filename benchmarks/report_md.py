@@ -350,8 +350,11 @@ def startup(results: dict[str, Any]) -> list[str]:
     return [
         "## Start-up: what a user waits for",
         "",
-        "The console script run as a new process, from the repository root. Paired commands run "
-        "in turn, A B A B ..., and the ratio is taken pair by pair.",
+        "The console script run as a new process, from the repository root, each command once "
+        "first (uncounted: it writes Python's bytecode caches, as an installed package has "
+        "them). Paired commands run in turn, A B A B ..., and the ratio is taken pair by pair; "
+        "the bare processes import what the command needs (casadi, pydantic, yaml, click; for "
+        "`solve` also matplotlib, drawing a small Agg figure into a PNG).",
         "",
         *table(["command", "wall time (s)", "runs", "exit codes", "paired ratio"], rows),
         "",

@@ -492,6 +492,7 @@ def command_times(
     arguments: list[str], repeats: int, environment: dict[str, str]
 ) -> dict[str, Any]:
     times, codes, error = [], [], ""
+    _run_once([str(CONSOLE_SCRIPT), *arguments], environment)  # warm-up: caches, not counted
     for _ in range(repeats):
         elapsed, code, message = _run_once([str(CONSOLE_SCRIPT), *arguments], environment)
         times.append(elapsed)
@@ -510,6 +511,8 @@ def paired_times(
     """Whole-process times of two commands run in turn, A B A B ..., and the ratio A / B of
     each pair: a ratio that holds while the machine's speed drifts."""
     (name_a, a), (name_b, b) = commands.items()
+    for command in (a, b):  # warm-up: bytecode and file caches, not counted
+        _run_once(command, environment)
     runs: dict[str, list] = {name_a: [], name_b: []}
     for _ in range(repeats):
         for name, command in ((name_a, a), (name_b, b)):
