@@ -382,10 +382,10 @@ def solve(
     run = _run(prepared, solver, nlp)
     successor = solvers.fallback(prepared.settings.solver.name)
     if successor is not None and run.status in (Status.NOT_CONVERGED, Status.FAILED):
-        # the preset's successor from the same start: its solver is built (and kept) too
-        settings = replace(
-            prepared.settings, solver=replace(prepared.settings.solver, name=successor)
-        )
+        # the preset's successor from the same start, with its own defaults (the options
+        # given were the first solver's); its solver is built (and kept) too
+        successor_settings = replace(prepared.settings.solver, name=successor, options={})
+        settings = replace(prepared.settings, solver=successor_settings)
         taking_over = replace(prepared, settings=settings)
         begin = time.perf_counter()
         successor_solver = create_solver(taking_over)

@@ -89,11 +89,9 @@ PRESETS: dict[str, Preset] = {
             "elastic_mode": True,  # an infeasible QP relaxes; no feasible point ends the solve
             "max_iter": 150,
         },
-        "CasADi SQP, exact Hessian, qpOASES, elastic mode: Newton steps on the design (the "
-        "reduced transcription's default); IPOPT takes over where it stops short",
-        # Newton steps without convexification stall where the optimum is not isolated (a
-        # flat F1); convexified, they take 10 to 30 times the iterations everywhere else.
-        fallback="ipopt",
+        "CasADi SQP, exact Hessian (its negative curvature reflected in the reduced "
+        "transcription), qpOASES, elastic mode; IPOPT takes over where it stops short",
+        fallback="ipopt",  # a safety net: no test problem needs it since the reflection
     ),
     "uno": Preset(
         "uno",

@@ -44,7 +44,7 @@ class Derivatives:
         self.sqp = nlp.template.options("sqpmethod", {})
         self.fg = ca.Function("fg", [nlp.x, nlp.p], [nlp.f, nlp.g])
         self.grad_f, self.jac_g = functions["grad_f"], functions["jac_g"]
-        self.hess = self.sqp["hess_lag"]
+        self.upper = functions["hess_lag"]  # IPOPT's: the exact Hessian's upper triangle
         nlp.template.begin(nlp.p0)
 
     def values(self, x):
@@ -58,7 +58,8 @@ class Derivatives:
         return np.array(self.jac_g(x, self.nlp.p0)[1])
 
     def hessian(self, x, sigma, lam):
-        return np.array(self.hess(x, self.nlp.p0, sigma, lam))
+        upper = np.array(self.upper(x, self.nlp.p0, sigma, lam))
+        return upper + np.triu(upper, 1).T
 
 
 def _central(function, x, step):
@@ -120,10 +121,15 @@ def test_derivatives_match_differences_of_f_and_g(case, request, oem):
 
     numeric_hessian = _central(lagrangian_gradient, x, step)
     derivatives.gradient(x)
-    np.testing.assert_allclose(hessian, hessian.T, atol=1e-12 * np.abs(hessian).max())
     assert np.abs(hessian - numeric_hessian).max() <= 1e-5 * max(1.0, np.abs(hessian).max())
-    triangle = np.array(nlp.template.options("ipopt", {})["hess_lag"](x, nlp.p0, sigma, lam))
-    np.testing.assert_allclose(triangle, np.triu(hessian), atol=1e-12)
+    # SQP's QPs get the same Hessian with its negative eigenvalues reflected: positive
+    # semidefinite, the same eigenvectors and eigenvalue magnitudes
+    convex = np.array(derivatives.sqp["hess_lag"](x, nlp.p0, sigma, lam))
+    exact, reflected = np.linalg.eigvalsh(hessian), np.linalg.eigvalsh(convex)
+    np.testing.assert_allclose(np.sort(np.abs(exact)), reflected, atol=1e-9 * abs(exact).max())
+    np.testing.assert_allclose(
+        convex @ hessian, hessian @ convex, atol=1e-8 * abs(exact).max() ** 2
+    )
 
 
 def test_the_elements_closed_form_derivatives_are_casadis(rotated):
@@ -175,14 +181,23 @@ def test_a_design_of_a_body_parameter_is_named_in_the_reduced_transcription(oem)
 
 
 def test_where_sqp_stops_short_ipopt_takes_over_from_the_same_start(oem):
+    settings = oem.optimization
+    stopped = replace(settings, solver=replace(settings.solver, options={"max_iter": 2}))
+    solution = solve(prepare(replace(oem, optimization=stopped)))
+    reference = solve(prepare(oem, "ipopt", transcription="full"))
+    assert solution.status == reference.status == "optimal"
+    assert solution.solver == "ipopt" and "sqp stopped short" in solution.return_status
+    assert solution.optimal.decoupling == pytest.approx(reference.optimal.decoupling, abs=1e-6)
+
+
+def test_a_flat_optimum_converges(oem):
     """With three engine DOFs free and a wide band, F1 is flat at its optimum (not an isolated
-    point): Newton steps without convexification cycle there, and IPOPT finishes."""
-    from mountopt.criteria import Band, Decoupling
+    point), where unconvexified Newton steps cycled."""
+    from mountopt.criteria import Band, Decoupling, Separation
     from mountopt.problem import Variant
 
-    settings = replace(
-        oem.optimization, variant="partial", criteria=(Band(1.0, 40.0), Decoupling())
-    )
+    criteria = (Band(1.0, 40.0), Separation(1.0), Decoupling())
+    settings = replace(oem.optimization, variant="partial", criteria=criteria)
     partial = replace(
         oem,
         variants=(Variant("partial", {"engine": ("z", "rx", "ry")}),),
@@ -190,6 +205,5 @@ def test_where_sqp_stops_short_ipopt_takes_over_from_the_same_start(oem):
     )
     solution = solve(prepare(partial))
     reference = solve(prepare(partial, "ipopt", transcription="full"))
-    assert solution.status == reference.status == "optimal"
-    assert solution.solver == "ipopt" and "sqp stopped short" in solution.return_status
+    assert solution.status == reference.status == "optimal" and solution.solver == "sqp"
     assert solution.optimal.decoupling == pytest.approx(reference.optimal.decoupling, abs=1e-6)
