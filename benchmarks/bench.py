@@ -161,7 +161,7 @@ def _large_target(rows: list[dict[str, Any]], exponents: dict[str, float | None]
 
 
 def _paired_target(
-    paired: dict[str, Any], threshold: float, name: str, what: str, floor: str
+    paired: dict[str, Any], threshold: float, name: str, what: str, floor: str, note: str = ""
 ) -> dict[str, Any]:
     ratio = paired["ratio"]["median"]
     first, second = (key for key in paired if key != "ratio")
@@ -172,8 +172,16 @@ def _paired_target(
         "measured": f"{ratio:.2f}x, median of paired runs ({paired[first]['time']['median']:.2f} s "
         f"vs {paired[second]['time']['median']:.2f} s)" + ("" if ok else " (exit code not 0)"),
         "value": ratio,
+        "note": note,
         "met": bool(ratio <= threshold and ok),
     }
+
+
+ABOVE_IMPORTS = (
+    "above the bare imports: mountopt's own modules (its pydantic models, built on first "
+    "validation, and about 90 frozen dataclasses) and the work ({work}); "
+    "`python -X importtime` shows the modules"
+)
 
 
 def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
@@ -207,6 +215,10 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
             "solve_process_vs_imports",
             "`mountopt solve problems/oem.yaml` (one local start, its figure included)",
             imports + " and draws a matplotlib (Agg) figure into a PNG",
+            ABOVE_IMPORTS.format(
+                work="reading the file, prepare, a forked solve, the verification, the tables, "
+                "writing five files and the bar chart, larger than the bare one's"
+            ),
         ),
         _paired_target(
             startup["modes_vs_imports"],
@@ -214,6 +226,7 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
             "modes_process_vs_imports",
             "`mountopt modes problems/oem.yaml`",
             imports,
+            ABOVE_IMPORTS.format(work="reading and validating the file, the analysis, the table"),
         ),
         {
             "name": "version_process",
