@@ -2,7 +2,7 @@
 
 A reduced-space SciPy SLSQP over the normalized design `x in [0, 1]^n` alone, on the same
 problem as mountopt's NLP (the tracked directions, rows and separation neighbours of
-`prepared.tracking`, the separation pairs of `Separation.structure`, the band of `Band`):
+`prepared.tracking`, the separation pairs of `Separation.pairs`, the band of `Band`):
 
     minimize F1 = m - sum_j E_j  s.t.  lo <= f_j <= hi,  f_b - f_a >= s  (neighbours a, b).
 
@@ -197,7 +197,7 @@ class AnalyticModel:
         tracking = prepared.tracking
         self.rows = np.array(tracking.rows)
         separation, band = settings.criterion(Separation), settings.criterion(Band)
-        self.neighbours = separation.structure(prepared.setup) if separation else ()
+        self.neighbours = separation.pairs(prepared.setup) if separation else ()
         self._below = [a for a, _ in self.neighbours]  # f_b - f_a >= separation
         self._above = [b for _, b in self.neighbours]
         self.band = (band.lower_hz, band.upper_hz) if band else None

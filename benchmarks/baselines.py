@@ -17,6 +17,7 @@ distribution and mountopt's own rule (`batch_body_modes`) to find each direction
 
 from __future__ import annotations
 
+import time
 import warnings
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -58,7 +59,7 @@ class ModalModel:
         body_directions = [labels[k].split(".")[1] for k in self.rows]
         self.columns = [body_directions.index(d) for d in tracking.directions]
         separation = prepared.settings.criterion(Separation)
-        self.neighbours = separation.structure(prepared.setup) if separation else ()
+        self.neighbours = separation.pairs(prepared.setup) if separation else ()
         settings = prepared.settings
         band = settings.criterion(Band)
         self.band = (band.lower_hz, band.upper_hz) if band else None
@@ -116,6 +117,8 @@ class ModalModel:
     def evaluate_many(self, designs: np.ndarray) -> np.ndarray:
         """Rows of `evaluate` for the rows of `designs`, the new ones in one batched analysis."""
         designs = np.clip(np.atleast_2d(np.asarray(designs, float)), 0.0, 1.0)
+        if not len(designs):  # SciPy asks for the energies of no member when none is feasible
+            return np.empty((0, 1 + len(self.columns)))
         keys = [row.tobytes() for row in designs]
         missing = [k for k, key in enumerate(keys) if key not in self._cache]
         if missing:
@@ -226,6 +229,7 @@ def evolution(
     population: int,
     seed: int = 0,
     vectorized: bool = False,
+    time_limit: float | None = None,
 ) -> BaselineRun:
     """SciPy differential evolution over the normalized box with the constraints as a
     NonlinearConstraint; no polishing (the heuristic alone) and no convergence test, so the
@@ -233,8 +237,14 @@ def evolution(
 
     `vectorized` evaluates each generation in one batched modal analysis
     (`modal.batch_analysis`); it needs SciPy's deferred updating, where the scalar run uses
-    the default immediate one."""
+    the default immediate one. `time_limit` (s) stops it after the generation that passes
+    it (to compare methods at an equal time)."""
     model = ModalModel(prepared)
+    start = time.perf_counter()
+
+    def out_of_time(intermediate_result) -> bool:
+        return time_limit is not None and time.perf_counter() - start > time_limit
+
     lower, upper = model.constraint_bounds()
     if vectorized:
 
@@ -265,5 +275,6 @@ def evolution(
             tol=0.0,  # no early stop: a fixed budget of (generations + 1) * members
             vectorized=vectorized,
             updating="deferred" if vectorized else "immediate",
+            callback=out_of_time,
         )
     return baseline_run(result, model)

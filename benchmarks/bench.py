@@ -37,6 +37,7 @@ TARGET_SOLVE_TO_IMPORTS = 1.25  # the whole solve process against the bare impor
 TARGET_MODES_TO_IMPORTS = 1.3
 TARGET_VERSION_S = 0.1
 TARGET_FRF_TO_COMPARE = 1.5
+TARGET_SEARCH_HIT_RATE = 0.95
 SAME_OBJECTIVE = 1e-6  # F1 "at least as good" within this
 
 
@@ -213,7 +214,7 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
             startup["solve_vs_imports"],
             TARGET_SOLVE_TO_IMPORTS,
             "solve_process_vs_imports",
-            "`mountopt solve problems/oem.yaml` (one local start, its figure included)",
+            "`mountopt solve problems/oem.yaml --local` (one local start, its figure included)",
             imports + " and draws a matplotlib (Agg) figure into a PNG",
             ABOVE_IMPORTS.format(
                 work="reading the file, prepare, a forked solve, the verification, the tables, "
@@ -252,7 +253,8 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
         },
         {
             "name": "solve_process",
-            "target": f"`mountopt solve problems/oem.yaml` process < {TARGET_SOLVE_PROCESS_S:g} s",
+            "target": f"`mountopt solve problems/oem.yaml --local` process "
+            f"< {TARGET_SOLVE_PROCESS_S:g} s",
             "measured": f"{solve_s:.2f} s" + ("" if solve_ok else " (exit code not 0)"),
             "value": solve_s,
             "met": bool(solve_s < TARGET_SOLVE_PROCESS_S and solve_ok),
@@ -264,7 +266,23 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
             "`mountopt frf` (3 variants, 491 points, its figures)",
             "a `mountopt compare` process",
         ),
+        _search_target(document["search"]),
     ]
+
+
+def _search_target(section: dict[str, Any]) -> dict[str, Any]:
+    default = section["summary"]["default@all"]
+    rate = default["hit_rate"]
+    return {
+        "name": "search_hit_rate",
+        "target": f"the default search reaches the best F1 of a {section['reference_starts']}-"
+        f"start search within {section['same_F1']:g} (relative) on >= "
+        f"{100 * TARGET_SEARCH_HIT_RATE:.0f} % of {section['problems']} random problems",
+        "measured": f"{100 * rate:.1f} % (best known of all methods: "
+        f"{100 * default['hit_rate_best_known']:.1f} %), median {default['median_time_s']:.2f} s",
+        "value": rate,
+        "met": bool(rate >= TARGET_SEARCH_HIT_RATE),
+    }
 
 
 def run(quick: bool, environment: dict[str, str]) -> dict[str, Any]:
@@ -285,8 +303,8 @@ def run(quick: bool, environment: dict[str, str]) -> dict[str, Any]:
         ("scaled_vs_unscaled", "scaled against unscaled", None),
         ("scaling", "2. cost against problem size", sections.scaling),
         ("batch", "batch modal analysis", sections.batch),
-        ("multi_start", "multi-start", sections.multistart),
         ("build_alternatives", "build-cost alternatives", sections.build_alternatives),
+        ("search", "3. the global search: hit rates on random problems", sections.global_search),
     )
     load = {"start": os.getloadavg()[0]}
     for key, title, function in steps:

@@ -1,6 +1,7 @@
 """The `mountopt` command line. Each command parses its arguments, calls the library, prints.
 
-Exit codes: 0 success, 1 a solve that failed or is infeasible, 2 bad input. Warnings and errors
+Exit codes: 0 success, 1 a solve that failed or is infeasible, 2 bad input, 3 the results could
+not be written (a full disk; the output folder keeps its previous results). Warnings and errors
 go to stderr, so that with `--json` stdout holds exactly one JSON document.
 """
 
@@ -15,17 +16,18 @@ from typing import TYPE_CHECKING
 import click
 
 from . import __version__
-from .errors import InputError
+from .errors import InputError, WriteError
 
 if TYPE_CHECKING:
     from .model import System
-    from .problem import Problem
+    from .problem import Problem, SearchSettings
 
 # The heavy imports (casadi, pydantic, numpy, matplotlib) happen inside each command, so that
 # `mountopt --version` and `--help` answer at once.
 
 EXIT_NOT_OPTIMAL = 1
 EXIT_INPUT_ERROR = 2
+EXIT_WRITE_FAILED = 3
 
 
 def _flags(command: click.Command | None) -> dict[str, str]:
@@ -51,6 +53,9 @@ class _Group(click.Group):
             for message in error.renamed(_flags(command)).messages:
                 click.echo(f"error: {message}", err=True)
             ctx.exit(EXIT_INPUT_ERROR)
+        except WriteError as error:
+            click.echo(f"error: {error}", err=True)
+            ctx.exit(EXIT_WRITE_FAILED)
 
 
 def _warn(messages: list[str]) -> None:
@@ -109,8 +114,21 @@ def main() -> None:
     """Modal analysis and decoupling optimization of powertrain mounting systems.
 
     A PROBLEM is a YAML file that describes rigid bodies (an engine, a car body, ...), the
-    elastic elements that join them (mounts, bushings) and the variants to analyse (which
-    DOFs are free). See problems/oem.yaml for a commented example.
+    elastic elements that join them (mounts, bushings, torque rods) and the variants to
+    analyse (which DOFs are free). See problems/oem.yaml for a commented example.
+
+    \b
+    Conventions (`mountopt check --verbose` prints what a file resolves to):
+      inertia: {xx, yy, zz, xy, xz, yz}: products of inertia, tensor
+               [[xx, -xy, -xz], [-xy, yy, -yz], [-xz, -yz, zz]]; or {tensor: [[...], ...]}
+      orientation: {u, v, w}: angles (deg) between each local axis and X, Y, Z;
+               {matrix: [[...], ...]}: rows = the local u, v, w axes in vehicle coordinates;
+               {euler_deg: [a, b, c], sequence: zyx}: A = Rz(c) Ry(b) Rx(a) maps local to
+               vehicle (its columns are u, v, w); a, b, c are about x, y, z for any sequence
+      rotational_stiffness: [k_tu, k_tv, k_tw] N m/rad about the local axes
+      attachment_stiffness: [ku, kv, kw] N/mm, in series per local axis
+      rod: {ends: [[x, y, z], [x, y, z]], stiffness: [k1, k2]}: end 1 on the first body of
+               `connects`, stiff along the rod only, 1/k = 1/k1 + 1/k2
     """
 
 
@@ -120,24 +138,40 @@ def main() -> None:
 @out_option(
     "modes_<variant>.csv and modes_<variant>.json", default="none; without it nothing is written"
 )
+@click.option(
+    "--frame",
+    type=click.Choice(["vehicle", "tra", "principal"]),
+    default="vehicle",
+    show_default=True,
+    help="Axes of the powertrain's rotations in the energy distribution: the vehicle's, the "
+    "TRA frame (the vehicle axis nearest the crank axis turned onto the TRA; needs "
+    "powertrain.crank_axis) or the principal axes of its inertia.",
+)
 @json_option
-def modes(problem: str, variant: str | None, out: str | None, as_json: bool) -> None:
+def modes(problem: str, variant: str | None, out: str | None, frame: str, as_json: bool) -> None:
     """Natural frequencies, mode shapes and decoupling rates of one variant.
 
     Lists every mode in frequency order with its dominant DOF, its decoupling rate (the
     kinetic-energy fraction in that DOF) and how its kinetic energy is distributed over all
-    free DOFs, in percent.
+    free DOFs, in percent; with --frame, the powertrain's rotations in that frame.
     """
+    from .analysis.frames import dof_transform
     from .analysis.modal import analyse
     from .model import build_system
     from .output import modes as output
 
     system = build_system(_load(problem), variant)
-    _warn(_system_warnings(system))
-    result = analyse(system)
-    document, text = output.modes_document(system, result), output.format_modes(system, result)
-    if out:
-        text += _wrote(output.write_modes(document, Path(out)))
+    with _results(Path(out) if out else None) as results:
+        _warn(_system_warnings(system))
+        try:
+            transform = dof_transform(system, frame)
+        except InputError as error:
+            raise error.renamed({"frame": "--frame"}) from None
+        result = analyse(system, transform=transform)
+        document = output.modes_document(system, result, frame)
+        text = output.format_modes(system, result, frame)
+        if results:
+            text += _wrote(results.final(output.write_modes(document, results.stage)))
     _emit(document, text, as_json)
 
 
@@ -157,9 +191,10 @@ def compare(problem: str, out: str | None, as_json: bool) -> None:
     from .studies import compare_variants
 
     loaded = _load(problem)
-    _warn([w for v in loaded.variants for w in _system_warnings(build_system(loaded, v))])
-    comparisons = compare_variants(loaded)
-    written = output.write_compare(loaded, comparisons, _out(out, problem))
+    with _results(_out(out, problem)) as results:
+        _warn([w for v in loaded.variants for w in _system_warnings(build_system(loaded, v))])
+        comparisons = compare_variants(loaded)
+        written = results.final(output.write_compare(loaded, comparisons, results.stage))
     _emit(
         output.comparison_document(loaded, comparisons),
         output.format_comparison(loaded, comparisons) + _wrote(written),
@@ -169,12 +204,20 @@ def compare(problem: str, out: str | None, as_json: bool) -> None:
 
 @main.command()
 @problem_argument
+@click.option(
+    "--verbose",
+    is_flag=True,
+    help="Also print each body's inertia tensor and each mount's resolved rotation.",
+)
 @json_option
-def check(problem: str, as_json: bool) -> None:
+def check(problem: str, verbose: bool, as_json: bool) -> None:
     """Validate a problem file and summarize it.
 
     Exits 0 when the file is valid (warnings about physically odd but legal input are printed
-    to stderr) and 2 with a message naming each bad field otherwise.
+    to stderr) and 2 with a message naming each bad field otherwise. With --verbose it prints
+    what each form resolves to: the inertia tensor [[xx, -xy, -xz], [-xy, yy, -yz], [-xz, -yz,
+    zz]] of each body, and each mount's rotation T (rows: its local u, v, w axes in vehicle
+    coordinates) with its Euler angles about x, y, z (A = T' = Rz(c) Ry(b) Rx(a)).
     """
     from .model import build_system
     from .output import modes as output
@@ -186,7 +229,7 @@ def check(problem: str, as_json: bool) -> None:
     warnings = list(loaded.warnings) + variant_warnings
     _emit(
         output.check_document(loaded, systems, warnings),
-        output.format_check(loaded, systems, warnings),
+        output.format_check(loaded, systems, warnings, verbose),
         as_json,
     )
 
@@ -226,9 +269,11 @@ def default_out(problem: str) -> Path:
 transcription_option = click.option(
     "--transcription",
     type=click.Choice(["full", "reduced"]),
-    help="reduced (default): the design alone as NLP variables, the eigenpairs from a numeric "
-    "eigh with exact derivatives; full: the eigenpairs as NLP variables held by residuals "
-    "(the NLP that `export` writes). Overrides the file's optimization.solver.transcription.",
+    help="reduced (the default where it takes the problem; else full, and the output says "
+    "why): the design alone as NLP variables, the eigenpairs from a numeric eigh with exact "
+    "derivatives; full: the eigenpairs as NLP variables held by residuals (the NLP that "
+    "`export` writes). Overrides the file's optimization.solver.transcription; reduced on a "
+    "problem it does not take is an error.",
 )
 
 
@@ -242,15 +287,26 @@ transcription_option = click.option(
     "--transcription full). Overrides the file's optimization.solver.name.",
 )
 @transcription_option
-@out_option("solution.json, report.md, decoupling.png and optimized.yaml")
+@out_option(
+    "solution.json, report.md, decoupling.png, optimized.yaml and solution_layout.png (the "
+    "layout in three views, the initial design faded)"
+)
+@click.option(
+    "--local",
+    is_flag=True,
+    help="One local solve from the file's initial design, without the search.",
+)
 @click.option(
     "--starts",
-    type=click.IntRange(min=0),
-    default=0,
-    show_default=True,
-    help="Seeded random starts inside the bounds, besides the initial design.",
+    type=int,
+    help="The most local solves of the search, the initial design's included "
+    "(default: the file's optimization.search.starts, else 32).",
 )
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the random starts.")
+@click.option(
+    "--seed",
+    type=int,
+    help="Seed of the search's screening sample (default: optimization.search.seed, else 0).",
+)
 @verbose_option
 @json_option
 def solve(
@@ -258,46 +314,64 @@ def solve(
     solver: str | None,
     transcription: str | None,
     out: str | None,
-    starts: int,
-    seed: int,
+    local: bool,
+    starts: int | None,
+    seed: int | None,
     verbose: bool,
     as_json: bool,
 ) -> None:
     """Optimize mount stiffness and position for decoupling (the file's `optimization` block).
 
-    Maximizes the tracked engine modes' decoupling rates, with their frequencies in the band
-    and apart by the minimum separation, as one CasADi NLP with exact derivatives. The optimum
-    is re-analysed numerically, and those frequencies and rates are what is reported. Exit
-    code 0 means optimal and verified; 1 means anything else (the files are still written,
-    and marked); 2 means bad input.
+    Maximizes the tracked engine modes' decoupling rates (optionally weighted per mode), with
+    their frequencies in the band and apart by the minimum separation, and any per-mode
+    windows, least rates, stiffness ratios, static and TRA limits of the file, as one CasADi
+    NLP with exact derivatives.
+
+    By default it searches: it screens a Latin hypercube sample of the design bounds with
+    the batched modal analysis, then runs local solves from the initial design, from the best
+    screened designs of each mode order in turn, and from small moves of the best optimum,
+    until several independent starts have reached the best verified optimum or the start
+    budget runs out. The result is the best of the local optima found, not a proven global
+    optimum; the output says how many starts reached it. `--local` runs one solve from the
+    initial design instead.
+
+    Every optimum is re-analysed numerically, and those frequencies and rates are what is
+    reported, with the constraints active at the optimum and what each costs (d objective /
+    d bound, from the solver's multipliers). Exit code 0 means optimal and verified; 1 means
+    anything else (the files are still written, and marked); 2 means bad input; 3 means the
+    files could not be written.
     """
     from . import optimize, solvers
     from .output import optimization as output
     from .output.files import to_json
 
+    if local and starts is not None:
+        raise InputError(["--local: runs one start; leave out --starts"])
     loaded = _load(problem)
-    # Prepared once, here: it validates the block and the solver before any work, and the
-    # forked child that solves inherits it.
-    prepared = optimize.prepare(loaded, solver, transcription=transcription)
-    progress = _progress("starts", enabled=not as_json)
-    try:
-        solution = _isolated(
-            verbose,
-            optimize.multi_start,
-            loaded,
-            starts,
-            seed,
-            solver,
-            progress,
-            transcription,
-            prepared,
-        )
-    except solvers.SolverCrash as crash:
-        name = prepared.settings.solver.name
-        solution = optimize.failed_solution(
-            loaded, solver, f"{name}: {crash}", transcription, prepared
-        )
-    written = output.write_solution(solution, loaded, _out(out, problem))
+    _check_search_flags(starts, seed)
+    with _results(_out(out, problem)) as results:  # --out is checked before any work
+        # Prepared once, here: it validates the block and the solver before any work, and the
+        # forked child that searches inherits it (its first start).
+        prepared = optimize.prepare(loaded, solver, transcription=transcription)
+        settings = _search_settings(prepared.settings.search, local, starts, seed)
+        progress = _progress("starts", enabled=not as_json)
+        try:
+            solution = _isolated(
+                verbose,
+                optimize.search,
+                loaded,
+                settings,
+                solver,
+                progress,
+                transcription,
+                prepared,
+            )
+        except solvers.SolverCrash as crash:
+            name = prepared.settings.solver.name
+            solution = optimize.failed_solution(
+                loaded, solver, f"{name}: {crash}", transcription, prepared
+            )
+        written = results.final(output.write_solution(solution, loaded, results.stage))
     if not as_json:
         click.echo(output.format_solution(solution, loaded))
         click.echo("wrote " + ", ".join(str(path) for path in written))
@@ -308,6 +382,30 @@ def solve(
             f"error: the solve is not optimal: {solution.status}: {solution.message}", err=True
         )
         sys.exit(EXIT_NOT_OPTIMAL)
+
+
+def _check_search_flags(starts: int | None, seed: int | None) -> None:
+    from . import limits
+
+    if starts is not None:
+        limits.check_count("starts", starts, 1, limits.MAX_STARTS)
+    if seed is not None:
+        limits.check_seed(seed)
+
+
+def _search_settings(
+    settings: SearchSettings, local: bool, starts: int | None, seed: int | None
+) -> SearchSettings:
+    """The file's search settings with the flags' overrides."""
+    from dataclasses import replace
+
+    from .optimize import local_settings
+
+    if starts is not None:
+        settings = replace(settings, starts=starts)
+    if seed is not None:
+        settings = replace(settings, seed=seed)
+    return local_settings(settings) if local else settings
 
 
 @main.command()
@@ -340,28 +438,32 @@ def pareto(
     the one before. Needs `optimization.objective.body_response.excitation`. Every point is
     verified by the numeric modal analysis; exit code 1 if any is not optimal.
     """
-    from . import optimize, solvers
+    from . import limits, optimize, solvers
     from .output import optimization as output
 
     loaded = _load(problem)
-    # prepared once (it validates before any work); the solving child inherits it
-    prepared = optimize.prepare(loaded, solver, bound_response=True, transcription=transcription)
-    progress = _progress("front", enabled=not as_json)
+    limits.check_count("points", points, 2, limits.MAX_PARETO_POINTS)
     try:
-        front = _isolated(
-            verbose,
-            optimize.pareto_front,
-            loaded,
-            points,
-            solver,
-            progress,
-            transcription,
-            prepared,
-        )
+        with _results(_out(out, problem)) as results:  # a crash writes nothing
+            # prepared once (it validates before any work); the solving child inherits it
+            prepared = optimize.prepare(
+                loaded, solver, bound_response=True, transcription=transcription
+            )
+            progress = _progress("front", enabled=not as_json)
+            front = _isolated(
+                verbose,
+                optimize.pareto_front,
+                loaded,
+                points,
+                solver,
+                progress,
+                transcription,
+                prepared,
+            )
+            written = results.final(output.write_pareto(front, loaded, results.stage))
     except solvers.SolverCrash as crash:
         click.echo(f"error: the solver crashed: {crash}", err=True)
         sys.exit(EXIT_NOT_OPTIMAL)
-    written = output.write_pareto(front, loaded, _out(out, problem))
     _emit(output.pareto_document(front), output.format_pareto(front) + _wrote(written), as_json)
     failed = [k + 1 for k, p in enumerate(front.points) if p.status != "optimal"]
     if failed:
@@ -371,6 +473,16 @@ def pareto(
 
 def _out(out: str | None, problem: str) -> Path:
     return Path(out) if out else default_out(problem)
+
+
+def _results(folder: Path | None):
+    """The result set of a command's files in `folder` (none without a folder), opened now:
+    an `--out` that cannot be written is an error before any work (see output.resultset)."""
+    from contextlib import nullcontext
+
+    from .output.resultset import result_set
+
+    return nullcontext() if folder is None else result_set(folder)
 
 
 def _wrote(paths: list[Path]) -> str:
@@ -430,15 +542,16 @@ def sweep(
     from .studies import sweep as sweep_study
 
     loaded = _load(problem)
-    result = sweep_study.stiffness_sweep(
-        loaded,
-        variant,
-        _numbers("--factors", factors),
-        _names(mounts),
-        _names(directions),
-        _progress("sweep", enabled=not as_json),
-    )
-    written = output.write_sweep(result, _out(out, problem))
+    with _results(_out(out, problem)) as results:
+        result = sweep_study.stiffness_sweep(
+            loaded,
+            variant,
+            _numbers("--factors", factors),
+            _names(mounts),
+            _names(directions),
+            _progress("sweep", enabled=not as_json),
+        )
+        written = results.final(output.write_sweep(result, results.stage))
     _emit(output.sweep_document(result), output.format_sweep(result) + _wrote(written), as_json)
 
 
@@ -485,24 +598,27 @@ def sensitivity(
     elasticities (k/f) df/dk. sobol: first-order and total Sobol indices over the bounds of
     the file's design variables (or +-30 % of each mount stiffness without them).
     """
+    from . import limits
     from .output import studies as output
     from .studies import sensitivity as sensitivity_study
 
     loaded = _load(problem)
-    folder = _out(out, problem)
-    if method == "local":
-        result = sensitivity_study.local_sensitivity(loaded, variant, positions)
-        written = output.write_local_sensitivity(result, folder)
-        document, text = (
-            output.local_sensitivity_document(result),
-            output.format_local_sensitivity(result),
-        )
-    else:
-        result = sensitivity_study.sobol_sensitivity(
-            loaded, variant, samples, seed, progress=_progress("sobol", enabled=not as_json)
-        )
-        written = output.write_sobol(result, folder)
-        document, text = output.sobol_document(result), output.format_sobol(result)
+    limits.check_seed(seed)
+    with _results(_out(out, problem)) as results:
+        if method == "local":
+            result = sensitivity_study.local_sensitivity(loaded, variant, positions)
+            written = output.write_local_sensitivity(result, results.stage)
+            document, text = (
+                output.local_sensitivity_document(result),
+                output.format_local_sensitivity(result),
+            )
+        else:
+            result = sensitivity_study.sobol_sensitivity(
+                loaded, variant, samples, seed, progress=_progress("sobol", enabled=not as_json)
+            )
+            written = output.write_sobol(result, results.stage)
+            document, text = output.sobol_document(result), output.format_sobol(result)
+        written = results.final(written)
     _emit(document, text + _wrote(written), as_json)
 
 
@@ -556,19 +672,142 @@ def frf(
     from .studies import frf as frf_study
 
     loaded = _load(problem)
-    study = frf_study.frequency_response(
-        loaded,
-        excitation,
-        _names(variants),
-        frf_study.parse_range(frequency_range),
-        points,
-        loss_factor,
-        _progress("frf", enabled=not as_json),
-    )
-    if loss_factor is None and study.damping.startswith("undamped"):
-        click.echo(f"warning: {study.damping}", err=True)
-    written = output.write_frf(study, loaded, _out(out, problem))
+    with _results(_out(out, problem)) as results:
+        study = frf_study.frequency_response(
+            loaded,
+            excitation,
+            _names(variants),
+            frf_study.parse_range(frequency_range),
+            points,
+            loss_factor,
+            _progress("frf", enabled=not as_json),
+        )
+        if loss_factor is None and study.damping.startswith("undamped"):
+            click.echo(f"warning: {study.damping}", err=True)
+        written = results.final(output.write_frf(study, loaded, results.stage))
     _emit(output.frf_document(study), output.format_frf(study) + _wrote(written), as_json)
+
+
+@main.command()
+@problem_argument
+@click.option(
+    "--excitation",
+    required=True,
+    help="The excitation, by name (the file's `excitations`): one engine order over a speed "
+    "range (`rpm`, `order`, `torque`, `force`), or a single frequency (one point).",
+)
+@click.option("--variants", help="Variants to compare, comma-separated (default: all).")
+@click.option(
+    "--points",
+    type=int,
+    default=121,
+    show_default=True,
+    help="Engine speeds, evenly spaced over the excitation's rpm range.",
+)
+@out_option(
+    "isolation_<excitation>.csv and, against rpm, isolation_<excitation>_forces.png, "
+    "_db.png and _<powertrain>.png"
+)
+@json_option
+def isolation(
+    problem: str,
+    excitation: str,
+    variants: str | None,
+    points: int,
+    out: str | None,
+    as_json: bool,
+) -> None:
+    """Isolation over an excitation's speed range, order by order.
+
+    At each engine speed, solves (K'(f) + i K''(f) - w^2 M) q = F(f) at f = order x rpm / 60,
+    with each element's complex stiffness at f (constant, a `dynamic` table or a `hydraulic`
+    fluid). Reports, for each element, the force it passes to its second body (the body
+    side) per vehicle axis and as a magnitude; the accelerations at both ends and the
+    isolation 20 log10(|a engine side| / |a body side|) in dB, where the body side moves (an
+    element to ground or to a held body has none); and the powertrain's CG response.
+    """
+    from .output import isolation as output
+    from .studies import isolation as isolation_study
+
+    loaded = _load(problem)
+    with _results(_out(out, problem)) as results:
+        study = isolation_study.isolation_study(
+            loaded, excitation, _names(variants), points, _progress("isolation", not as_json)
+        )
+        if study.damping.startswith("undamped"):
+            click.echo(f"warning: {study.damping}", err=True)
+        written = results.final(output.write_isolation(study, loaded, results.stage))
+    _emit(
+        output.isolation_document(study),
+        output.format_isolation(study) + _wrote(written),
+        as_json,
+    )
+
+
+@main.command(name="static")
+@problem_argument
+@variant_option
+@click.option("--case", "case_name", help="Only this load case, by name (default: all).")
+@out_option("static_<variant>.json and static_<variant>.csv")
+@json_option
+def static_command(
+    problem: str, variant: str | None, case_name: str | None, out: str | None, as_json: bool
+) -> None:
+    """Static deflections and forces under the file's load cases.
+
+    Solves K_s q = F over the variant's free DOFs for each of the file's `load_cases`
+    (gravity in g on every free body, torques about the crank axis, point loads), with the
+    static stiffness: each mount's `static_stiffness`, else its stiffness divided by
+    `stiffness_ratio.dynamic_to_static`. Prints every free body's CG translation (mm) and
+    rotation (deg), and each mount's deflection (mm) and force (N) along its u, v, w axes,
+    checked against the file's `limits`.
+    """
+    from .analysis.static import analyse_static, held_loads
+    from .model import build_system
+    from .output import statics as output
+
+    loaded = _load(problem)
+    if not loaded.load_cases:
+        raise InputError([f"load_cases: {problem} defines no load case"])
+    cases = loaded.load_cases
+    if case_name is not None:
+        cases = tuple(c for c in cases if c.name == case_name)
+        if not cases:
+            known = ", ".join(c.name for c in loaded.load_cases)
+            raise InputError([f"--case: unknown load case '{case_name}' (known: {known})"])
+    system = build_system(loaded, variant)
+    _warn(held_loads(system, cases))
+    result = analyse_static(system, cases=cases)
+    written = output.write_static(result, _out(out, problem))
+    _emit(
+        output.static_document(result),
+        output.format_static(result, loaded) + _wrote(written),
+        as_json,
+    )
+
+
+@main.command()
+@problem_argument
+@variant_option
+@out_option("tra.json and layout.png (top, side and front views)")
+@json_option
+def tra(problem: str, variant: str | None, out: str | None, as_json: bool) -> None:
+    """The torque roll axis (TRA), the elastic torque axis (eTRA) and the roll mode.
+
+    TRA = I^-1 c / |I^-1 c| through the CG (c the crank axis of `powertrain: {body,
+    crank_axis}`); eTRA = the static response K_s^-1 [0; c] to a crank torque with the
+    powertrain free and every other body held. Prints their misalignment angle, the offset of
+    the eTRA from the CG, and the variant's roll mode: the mode most like the rotation about
+    the TRA (mass-weighted MAC, its TRA purity). Writes the layout figure in three views.
+    """
+    from .analysis.tra import analyse_tra
+    from .model import build_system
+    from .output import statics as output
+
+    system = build_system(_load(problem), variant)
+    result = analyse_tra(system)
+    written = output.write_tra(result, system, _out(out, problem))
+    _emit(output.tra_document(result), output.format_tra(result) + _wrote(written), as_json)
 
 
 EXPORT_FORMATS = ("nl", "casadi", "c")
@@ -602,7 +841,9 @@ def export_nlp(problem: str, formats: tuple[str, ...], out: str | None, as_json:
     chosen = EXPORT_FORMATS if "all" in formats else tuple(dict.fromkeys(formats))
     folder = Path(out) if out else default_out(problem) / "export"
     try:
-        written = export.export_problem(loaded, chosen, folder, Path(problem).stem)
+        with _results(folder) as results:  # nothing is kept of a failed export
+            written = export.export_problem(loaded, chosen, results.stage, Path(problem).stem)
+            written = results.final(written)
     except UnsupportedOperation as error:
         click.echo(f"error: the NLP cannot be exported: {error}", err=True)
         sys.exit(EXIT_NOT_OPTIMAL)

@@ -1,10 +1,11 @@
 """M, K and D of any rigid bodies joined by elastic elements, as CasADi expressions.
 
 This module is the one source of truth for the physics. Every numeric parameter of a problem
-(masses, CGs, inertias, mount positions, stiffnesses, axes and loss factors) is an entry of one
-parameter vector `p`; `System.function` maps `p` to the mass, stiffness and structural-damping
-matrices of a variant's free DOFs. The numeric analysis evaluates it at the nominal `p`; the NLP
-calls it on symbols.
+(masses, CGs, inertias, mount positions, stiffnesses, axes, loss factors and static-to-dynamic
+stiffness factors) is an entry of one parameter vector `p`; `System.function` maps `p` to the
+mass, stiffness and structural-damping matrices of a variant's free DOFs, the static stiffness
+matrix K_s, and each element's local deflection map and static stiffness. The numeric
+analysis evaluates it at the nominal `p`; the NLP calls it on symbols.
 
 Each body has six coordinates at its CG: translations x, y, z and small rotations rx, ry, rz
 about the vehicle axes. A point r of body B moves by `P(r - cg_B) q_B` with
@@ -14,6 +15,20 @@ about the vehicle axes. A point r of body B moves by `P(r - cg_B) q_B` with
 held bodies do not move, so their columns are left out. D is the structural (hysteretic)
 damping matrix, the same sum weighted by each element's loss factor: the complex stiffness is
 `K + i D`.
+
+Every element is a sum of springs `A_s' (K'_s + i K''_s) A_s` (see `element_springs`):
+- a mount: the translational spring above, k (1 + i eta) per local axis (or its table or fluid
+  at f, `dynamic.py`), in series with a lossless attachment ka where it has one
+  (`k* ka / (k* + ka)`), and a rotational spring on the relative rotation `theta_A - theta_B`
+  with `T' diag(k_tu, k_tv, k_tw) T (1 + i eta)`;
+- a torque rod from r1 (on A) to r2 (on B): `delta = P(r1 - cg_A) q_A - P(r2 - cg_B) q_B`
+  with the axial stiffness `k d d' / (d' d) (1 + i eta)`, `d = r2 - r1`, `k = k1 k2 / (k1 + k2)`.
+
+K_s is the same sum with each element's static stiffness, `f * k` per local axis with f the
+mount's `static_stiffness / stiffness` (or 1 / the problem's dynamic-to-static ratio); the same
+f scales the rotational stiffness about each axis, a rod's bushings take 1 / the ratio, and an
+attachment (a bracket) is as stiff statically as dynamically. The modal analysis uses K, the
+static analysis K_s.
 """
 
 from __future__ import annotations
@@ -25,6 +40,13 @@ import casadi as ca
 import numpy as np
 
 from .cache import StructureCache
+from .dynamic import (
+    ElementDynamics,
+    dynamics_of,
+    hydraulic_parameters,
+    local_complex_stiffness,
+    table_parameters,
+)
 from .numeric import Buffered, dense
 from .problem import (
     AXES,
@@ -32,7 +54,9 @@ from .problem import (
     GROUND,
     INERTIA_KEYS,
     LOCAL_AXES,
+    Mount,
     Problem,
+    Rod,
     Variant,
     inertia_tensor,
 )
@@ -87,17 +111,71 @@ def _named_values(problem: Problem) -> list[tuple[str, float]]:
             for j, axis in enumerate(AXES)
         ]
         values.append((f"{prefix}.loss_factor", mount.loss_factor))
+        values += [
+            (f"{prefix}.static_factor.{a}", f)
+            for a, f in zip(LOCAL_AXES, static_factors(problem, mount), strict=True)
+        ]
+        values += _element_values(mount)
+    for rod in problem.rods:
+        values += _element_values(rod)
+        values.append((f"mounts.{rod.name}.static_factor", 1.0 / problem.stiffness_ratio))
     return values
 
 
+ROD_ENDS = ("end1", "end2")
+
+
+def _element_values(element: Mount | Rod) -> list[tuple[str, float]]:
+    """The parameters of the rotational stiffness, attachments and torque rods."""
+    prefix = f"mounts.{element.name}"
+    if isinstance(element, Rod):
+        values = [
+            (f"{prefix}.{end}.{a}", c)
+            for end, point in zip(ROD_ENDS, element.ends, strict=True)
+            for a, c in zip(AXES, point, strict=True)
+        ]
+        values += [
+            (f"{prefix}.rod_stiffness.{end}", k)
+            for end, k in zip(ROD_ENDS, element.stiffness, strict=True)
+        ]
+        return [*values, (f"{prefix}.loss_factor", element.loss_factor)]
+    values = [
+        (f"{prefix}.rotational_stiffness.{a}", k)
+        for a, k in zip(LOCAL_AXES, element.rotational_stiffness, strict=True)
+    ]
+    if element.attachment_stiffness is not None:
+        values += [
+            (f"{prefix}.attachment_stiffness.{a}", k)
+            for a, k in zip(LOCAL_AXES, element.attachment_stiffness, strict=True)
+        ]
+    return values
+
+
+def static_factors(problem: Problem, mount: Mount) -> tuple[float, ...]:
+    """Static over dynamic stiffness along u, v, w: from the mount's `static_stiffness`, else
+    1 / the problem's dynamic-to-static ratio. The static stiffness is `factor * stiffness`,
+    so a design that changes a mount's stiffness keeps its static-to-dynamic ratio."""
+    if mount.static_stiffness is None:
+        return (1.0 / problem.stiffness_ratio,) * 3
+    return tuple(
+        s / k if k > 0 else 1.0 / problem.stiffness_ratio
+        for s, k in zip(mount.static_stiffness, mount.stiffness, strict=True)
+    )
+
+
 def problem_parameters(problem: Problem) -> ParameterVector:
-    named = _named_values(problem)
+    named = _named_values(problem) + _dynamic_values(problem)
     return ParameterVector(tuple(n for n, _ in named), np.array([v for _, v in named], float))
 
 
 def point_map(offset) -> ca.SX:
     """P(u) = [I3 | -[u]x]: CG coordinates to the displacement of a point at offset u."""
-    return ca.horzcat(ca.SX.eye(3), -ca.skew(offset))
+    ux, uy, uz = offset[0], offset[1], offset[2]
+    return ca.vertcat(
+        ca.horzcat(1, 0, 0, 0, uz, -uy),
+        ca.horzcat(0, 1, 0, -uz, 0, ux),
+        ca.horzcat(0, 0, 1, uy, -ux, 0),
+    )
 
 
 def body_mass_matrix(mass, inertia) -> ca.SX:
@@ -125,6 +203,37 @@ class _Lookup:
         return [self[f"{prefix}.{c}"] for c in components]
 
 
+def assemble_full(problem: Problem, parameters: ParameterVector, p) -> tuple[ca.SX, ...]:
+    """M, K, D and the static stiffness K_s over all six coordinates of every body, in the
+    order of `problem.bodies`, and each element's local deflection map `T A` (3 rows per
+    element) and static local stiffness (3 per element)."""
+    lookup = _Lookup(parameters, p)
+    size = 6 * len(problem.bodies)
+    column = _columns(problem)
+    mass = ca.SX(size, size)
+    for body in problem.bodies:
+        prefix = f"bodies.{body.name}"
+        start = column[body.name]
+        mass[start : start + 6, start : start + 6] = body_mass_matrix(
+            lookup[f"{prefix}.mass"], lookup.vector(f"{prefix}.inertia", INERTIA_KEYS)
+        )
+    stiffness = ca.SX(size, size)
+    damping = ca.SX(size, size)
+    static = ca.SX(size, size)
+    local_maps, static_local = [], []
+    for element in problem.elements:
+        for spring in element_springs(lookup, element, column, size):
+            deflection = spring.deflection
+            stiffness += deflection.T @ spring.real @ deflection
+            damping += deflection.T @ spring.imag @ deflection
+        for spring in element_springs(lookup, element, column, size, static=True):
+            static += spring.deflection.T @ spring.real @ spring.deflection
+        local_map, local_stiffness = static_local_parts(lookup, element, column, size)
+        local_maps.append(local_map)
+        static_local.append(local_stiffness)
+    return mass, stiffness, damping, static, ca.vertcat(*local_maps), ca.vertcat(*static_local)
+
+
 def _columns(problem: Problem) -> dict[str, int]:
     return {body.name: 6 * i for i, body in enumerate(problem.bodies)}
 
@@ -134,39 +243,187 @@ def _free_indices(problem: Problem, dofs: tuple[tuple[str, str], ...]) -> list[i
     return [order[body] + DIRECTIONS.index(direction) for body, direction in dofs]
 
 
-def element_parts(
-    problem: Problem, lookup: _Lookup, name: str, column: dict[str, int], size: int
-) -> tuple[ca.SX, ca.SX]:
-    """A (deflection from all body coordinates) and T' diag(k) T (vehicle axes) of one element."""
-    prefix = f"mounts.{name}"
-    mount = problem.mount(name)
-    position = ca.vertcat(*lookup.vector(f"{prefix}.position", AXES))
-    rotation = ca.vertcat(
+@dataclass(frozen=True)
+class Spring:
+    """One spring of an element: the displacement of its point as part of the element's first
+    and of its second body (3 x size each, from all body coordinates; zero for ground), and
+    its complex stiffness `real + i imag` in vehicle axes (3 x 3). It adds
+    `(first - second)' (real + i imag) (first - second)` to K + i D."""
+
+    first: ca.SX
+    second: ca.SX
+    real: ca.SX
+    imag: ca.SX
+
+    @property
+    def deflection(self) -> ca.SX:
+        return self.first - self.second
+
+
+def _point_maps(lookup: _Lookup, element: Mount | Rod, points, column, size: int) -> list:
+    """`P(r - cg)` of the element's point on its first body and on its second (r may differ)."""
+    ends = []
+    for body, point in zip(element.connects, points, strict=True):
+        end = ca.SX(3, size)  # structural zeros: the body's columns only
+        if body != GROUND:
+            cg = ca.vertcat(*lookup.vector(f"bodies.{body}.cg", AXES))
+            start = column[body]
+            end[:, start : start + 6] = point_map(point - cg)
+        ends.append(end)
+    return ends
+
+
+def _rotation_maps(element: Mount, column, size: int) -> list:
+    """The rotations of the element's two bodies (3 x size each; zero for ground)."""
+    ends = []
+    for body in element.connects:
+        end = ca.SX(3, size)  # structural zeros: the body's columns only
+        if body != GROUND:
+            start = column[body] + 3
+            end[:, start : start + 3] = ca.SX.eye(3)
+        ends.append(end)
+    return ends
+
+
+def _rotation(lookup: _Lookup, prefix: str) -> ca.SX:
+    return ca.vertcat(
         *[ca.horzcat(*lookup.vector(f"{prefix}.rotation.{local}", AXES)) for local in LOCAL_AXES]
     )
-    local_stiffness = ca.diag(ca.vertcat(*lookup.vector(f"{prefix}.stiffness", LOCAL_AXES)))
-    deflection = ca.SX.zeros(3, size)
-    for sign, body in zip((1, -1), mount.connects, strict=True):
-        if body == GROUND:
-            continue
-        cg = ca.vertcat(*lookup.vector(f"bodies.{body}.cg", AXES))
-        start = column[body]
-        deflection[:, start : start + 6] = sign * point_map(position - cg)
-    return deflection, rotation.T @ local_stiffness @ rotation
+
+
+def _in_series(real, imag, attachment) -> tuple:
+    """`k* ka / (k* + ka)` of a complex k* = real + i imag and a lossless attachment ka:
+    `1/k = 1/k* + 1/ka`, split into its real and imaginary parts."""
+    total = real + attachment
+    denominator = total**2 + imag**2
+    return (
+        attachment * (real * total + imag**2) / denominator,
+        attachment**2 * imag / denominator,
+    )
+
+
+LocalStiffness = tuple[list, list]  # k' and k'' along u, v, w
+
+
+def constant_local(lookup: _Lookup, element: Mount) -> LocalStiffness:
+    """k' = k and k'' = eta k along u, v, w: a mount's stiffness without frequency dependence."""
+    prefix = f"mounts.{element.name}"
+    stiffness = lookup.vector(f"{prefix}.stiffness", LOCAL_AXES)
+    loss = lookup[f"{prefix}.loss_factor"]
+    return list(stiffness), [loss * k for k in stiffness]
+
+
+def element_springs(
+    lookup: _Lookup,
+    element: Mount | Rod,
+    column: dict[str, int],
+    size: int,
+    local: LocalStiffness | None = None,
+    static: bool = False,
+) -> tuple[Spring, ...]:
+    """The springs of one element; the first is its translational spring, whose force is the
+    force through the element. `local` is a mount's translational k' and k'' along u, v, w
+    (default: constant, `constant_local`); the rotational stiffness and a rod's bushings are
+    constant, damped by the element's loss factor. `static` gives the static springs instead
+    (real only): each stiffness times its static factor, an attachment unchanged."""
+    prefix = f"mounts.{element.name}"
+    loss = 0.0 if static else lookup[f"{prefix}.loss_factor"]
+    if isinstance(element, Rod):
+        ends = [ca.vertcat(*lookup.vector(f"{prefix}.{end}", AXES)) for end in ROD_ENDS]
+        scale = lookup[f"{prefix}.static_factor"] if static else 1.0
+        axial = scale * _rod_stiffness(lookup, prefix) * _axis_projector(ends)
+        first, second = _point_maps(lookup, element, ends, column, size)
+        return (Spring(first, second, axial, loss * axial),)
+    position = ca.vertcat(*lookup.vector(f"{prefix}.position", AXES))
+    rotation = _rotation(lookup, prefix)
+    factors = _static_factors(lookup, element, static)
+    real, imag = _mount_local(lookup, element, local, static)
+    first, second = _point_maps(lookup, element, (position, position), column, size)
+    torsion_local = lookup.vector(f"{prefix}.rotational_stiffness", LOCAL_AXES)
+    torsion_local = [f * k for f, k in zip(factors, torsion_local, strict=True)]
+    torsion = rotation.T @ ca.diag(ca.vertcat(*torsion_local)) @ rotation
+    turned_first, turned_second = _rotation_maps(element, column, size)
+    return (
+        Spring(
+            first,
+            second,
+            rotation.T @ ca.diag(ca.vertcat(*real)) @ rotation,
+            rotation.T @ ca.diag(ca.vertcat(*imag)) @ rotation,
+        ),
+        Spring(turned_first, turned_second, torsion, loss * torsion),
+    )
+
+
+def _static_factors(lookup: _Lookup, element: Mount, static: bool) -> list:
+    if not static:
+        return [1.0] * 3
+    return lookup.vector(f"mounts.{element.name}.static_factor", LOCAL_AXES)
+
+
+def _mount_local(
+    lookup: _Lookup, element: Mount, local: LocalStiffness | None, static: bool
+) -> LocalStiffness:
+    """k' and k'' along u, v, w of a mount's translational spring, with its attachment: the
+    static ones (`f k`, real), or `local` (default: constant)."""
+    prefix = f"mounts.{element.name}"
+    if static:
+        stiffness = lookup.vector(f"{prefix}.stiffness", LOCAL_AXES)
+        factors = _static_factors(lookup, element, static)
+        real, imag = [f * k for f, k in zip(factors, stiffness, strict=True)], [0.0] * 3
+    else:
+        real, imag = local if local is not None else constant_local(lookup, element)
+    if element.attachment_stiffness is None:
+        return real, imag
+    attachment = lookup.vector(f"{prefix}.attachment_stiffness", LOCAL_AXES)
+    parts = [_in_series(*values) for values in zip(real, imag, attachment, strict=True)]
+    return [part[0] for part in parts], [part[1] for part in parts]
+
+
+def _rod_stiffness(lookup: _Lookup, prefix: str):
+    k1, k2 = lookup.vector(f"{prefix}.rod_stiffness", ROD_ENDS)
+    return k1 * k2 / (k1 + k2)
+
+
+def _axis_projector(ends: list) -> ca.SX:
+    """d d' / (d' d) of the rod from end 1 to end 2."""
+    span = ends[1] - ends[0]
+    return (span @ span.T) / ca.dot(span, span)
+
+
+def static_local_parts(
+    lookup: _Lookup, element: Mount | Rod, column: dict[str, int], size: int
+) -> tuple[ca.SX, ca.SX]:
+    """An element's local deflection map (3 x size: along its u, v, w) and its static stiffness
+    along them, whose product is the static force through it: for a mount `T A` and
+    `f k` (in series with its attachment); for a rod, its axial stretch as the w row (u and v
+    rows zero) and its static axial stiffness."""
+    [spring, *_] = element_springs(lookup, element, column, size, static=True)
+    prefix = f"mounts.{element.name}"
+    if isinstance(element, Rod):
+        ends = [ca.vertcat(*lookup.vector(f"{prefix}.{end}", AXES)) for end in ROD_ENDS]
+        span = ends[1] - ends[0]
+        stretch = (span / ca.sqrt(ca.dot(span, span))).T @ spring.deflection
+        local_map = ca.vertcat(ca.SX.zeros(2, size), stretch)
+        axial = lookup[f"{prefix}.static_factor"] * _rod_stiffness(lookup, prefix)
+        return local_map, ca.vertcat(0, 0, axial)
+    real, _ = _mount_local(lookup, element, None, static=True)
+    return _rotation(lookup, prefix) @ spring.deflection, ca.vertcat(*real)
 
 
 @dataclass(frozen=True)
 class Matrices:
-    """Numeric M, K, D (SI) of a variant's free DOFs."""
+    """Numeric M, K, D (SI) of a variant's free DOFs, and the static stiffness K_s."""
 
     mass: np.ndarray
     stiffness: np.ndarray
     damping: np.ndarray
+    static_stiffness: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
 class System:
-    """A variant of a problem: its free DOFs and `function(p) -> (M, K, D)` over them."""
+    """A variant of a problem: its free DOFs and `function(p) -> (M, K, D, K_s, local maps,
+    static local stiffnesses)` over them."""
 
     problem: Problem
     variant: Variant
@@ -184,18 +441,13 @@ class System:
             full = ca.SX(ca.DM(np.asarray(values, float)))
             for k, index in enumerate(varying):
                 full[index] = symbols[k]
-            mass, stiffness, _ = self.function(full)
+            mass, stiffness = self.function(full)[:2]
             self._reduced[key] = ca.Function("reduced_mk", [symbols], [mass, stiffness])
         return self._reduced[key]
 
     @property
     def dofs(self) -> tuple[tuple[str, str], ...]:
         return self.topology.dofs
-
-    @property
-    def layout(self) -> Layout:
-        """Where each body's and element's parameters and coordinates sit."""
-        return layout_of(self.problem, self.topology, self.parameters.names)
 
     @property
     def dof_labels(self) -> tuple[str, ...]:
@@ -209,13 +461,23 @@ class System:
         values = self.parameters.nominal if p is None else p
         evaluation = numeric_system(self.topology, self.function)
         n = self.size
-        with evaluation.lock:  # M and K are symmetric: column-major reads the same
-            mass, stiffness, damping = (o.reshape(n, n).copy() for o in evaluation(values))
-        return Matrices(mass, stiffness, damping)
+        with evaluation.lock:  # the matrices are symmetric: column-major reads the same
+            outputs = evaluation(values)
+            mass, stiffness, damping, static = (o.reshape(n, n).copy() for o in outputs[:4])
+        return Matrices(mass, stiffness, damping, static)
 
     def symbolic(self, p) -> tuple:
-        """M, K, D as expressions of a symbolic parameter vector."""
+        """M, K, D, K_s, the local deflection maps and the static local stiffnesses, as
+        expressions of a symbolic parameter vector."""
         return self.function(p)
+
+    def local_deflections(self, p: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Each element's local deflection map `T A` over the free DOFs (E, 3, n) and its
+        static stiffness along u, v, w (E, 3)."""
+        values = self.parameters.nominal if p is None else p
+        maps, static = self.function(values)[4:]
+        count = len(self.problem.elements)
+        return np.array(maps).reshape(count, 3, self.size), np.array(static).reshape(count, 3)
 
     def dof_index(self, body: str, direction: str) -> int:
         return self.dofs.index((body, direction))
@@ -238,27 +500,87 @@ class System:
         jacobian = np.array(self.stiffness_jacobian(values).full())[:, indices]
         return jacobian.T.reshape(len(indices), self.size, self.size).transpose(0, 2, 1)
 
-    @cached_property
-    def element_function(self) -> ca.Function:
-        """p -> (A_i, K_i) per element: its deflection from the free DOFs (3 x n) and its
-        stiffness in vehicle axes (3 x 3); the force it carries is `K_i (1 + i eta_i) A_i q`."""
-        p = ca.SX.sym("p", len(self.parameters))
-        lookup = _Lookup(self.parameters, p)
-        size = 6 * len(self.problem.bodies)
-        outputs = []
-        for mount in self.problem.mounts:
-            deflection, stiffness = element_parts(
-                self.problem, lookup, mount.name, _columns(self.problem), size
-            )
-            outputs += [deflection[:, self.free_indices], stiffness]
-        return ca.Function("elements", [p], outputs)
+    # --- frequency-dependent stiffness -------------------------------------------------------
 
-    def elements(self, p: np.ndarray | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
-        evaluated = self.element_function(self.parameters.nominal if p is None else p)
+    @property
+    def frequency_dependent(self) -> bool:
+        """Whether any element's stiffness depends on frequency (a table or a hydraulic
+        fluid); without one, `dynamic_function` gives K and D at every frequency."""
+        return self.topology.frequency_dependent
+
+    @property
+    def dynamic_function(self) -> ca.Function:
+        """`(p, f) -> (K', K'')`: the complex stiffness `K'(f) + i K''(f)` of the free DOFs at f
+        Hz. For constant elements K' = K and K'' = D at every f."""
+        return dynamic_functions(self.problem, self.topology)[0]
+
+    @property
+    def element_function(self) -> ca.Function:
+        """`(p, f) -> (first_1, second_1, real_1, imag_1, first_2, ...)`: per element, its
+        point's displacement as part of its first and of its second body (3 x n, from the free
+        DOFs) and its complex stiffness in vehicle axes (3 x 3 each). The force it passes to its
+        second body is `(real + i imag) (first - second) q`."""
+        return dynamic_functions(self.problem, self.topology)[1]
+
+    def stiffness_at(
+        self, frequencies_hz, p: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """K'(f) and K''(f) at each frequency, as two (F, n, n) stacks."""
+        frequencies = np.atleast_1d(np.asarray(frequencies_hz, float))
+        real, imag = _mapped(self.dynamic_function, self._values(p), frequencies)
+        return real, imag
+
+    def elements_at(self, frequencies_hz, p: np.ndarray | None = None) -> list[ElementMatrices]:
+        """Every element's end maps and complex stiffness at each frequency."""
+        frequencies = np.atleast_1d(np.asarray(frequencies_hz, float))
+        stacks = _mapped(self.element_function, self._values(p), frequencies)
         return [
-            (np.array(evaluated[2 * i]), np.array(evaluated[2 * i + 1]))
-            for i in range(len(self.problem.mounts))
+            ElementMatrices(
+                element.name,
+                stacks[4 * i][0],
+                stacks[4 * i + 1][0],
+                stacks[4 * i + 2],
+                stacks[4 * i + 3],
+            )
+            for i, element in enumerate(self.problem.elements)
         ]
+
+    def _values(self, p: np.ndarray | None) -> np.ndarray:
+        return self.parameters.nominal if p is None else np.asarray(p, float)
+
+
+@dataclass(frozen=True)
+class ElementMatrices:
+    """One element at F frequencies: its ends' maps from the free DOFs and its complex
+    stiffness in vehicle axes."""
+
+    name: str
+    first: np.ndarray  # (3, n): the displacement of its point as part of its first body
+    second: np.ndarray  # (3, n): ... and of its second body (zero for ground or a held body)
+    real: np.ndarray  # (F, 3, 3)
+    imag: np.ndarray  # (F, 3, 3)
+
+    @property
+    def deflection(self) -> np.ndarray:
+        return self.first - self.second
+
+    @property
+    def complex_stiffness(self) -> np.ndarray:
+        return self.real + 1j * self.imag
+
+
+def _mapped(function: ca.Function, p: np.ndarray, frequencies: np.ndarray) -> list[np.ndarray]:
+    """Each output of `function(p, f)` at every frequency, as an (F, rows, columns) stack."""
+    count = len(frequencies)
+    outputs = function.map(count)(ca.repmat(ca.DM(p), 1, count), ca.DM(frequencies).T)
+    if not isinstance(outputs, tuple | list):
+        outputs = [outputs]
+    stacks = []
+    for index, output in enumerate(outputs):
+        rows, columns = function.size1_out(index), function.size2_out(index)
+        dense = np.array(output.full()).reshape(rows, count, columns)
+        stacks.append(dense.transpose(1, 0, 2))
+    return stacks
 
 
 @dataclass(frozen=True)
@@ -266,30 +588,38 @@ class Topology:
     """What fixes the symbolic M, K, D: bodies, elements and free DOFs; no numbers."""
 
     bodies: tuple[str, ...]
-    elements: tuple[tuple[str, tuple[str, str]], ...]  # (mount name, the bodies it joins)
+    elements: tuple[tuple[str, tuple[str, str], str], ...]  # (name, the bodies it joins, kind)
     dofs: tuple[tuple[str, str], ...]
+    dynamics: tuple[ElementDynamics, ...] = ()  # per element: its frequency dependence
+
+    @property
+    def frequency_dependent(self) -> bool:
+        return any(d.frequency_dependent for d in self.dynamics)
+
+
+def element_kind(element: Mount | Rod) -> str:
+    """What fixes an element's expressions: "mount", "attached mount" or "rod"."""
+    if isinstance(element, Rod):
+        return "rod"
+    return "mount" if element.attachment_stiffness is None else "attached mount"
 
 
 def topology(problem: Problem, variant: Variant) -> Topology:
     return Topology(
         bodies=problem.body_names,
-        elements=tuple((mount.name, mount.connects) for mount in problem.mounts),
+        elements=tuple((e.name, e.connects, element_kind(e)) for e in problem.elements),
         dofs=variant.free_dofs(problem.body_names),
+        dynamics=tuple(dynamics_of(element) for element in problem.elements),
     )
 
 
 SYSTEM_FUNCTIONS: StructureCache[ca.Function] = StructureCache(size=64)
 
 
-LAYOUTS: StructureCache[Layout] = StructureCache(size=64)
-
-
-def system_function(problem: Problem, shape: Topology, names: tuple[str, ...]) -> ca.Function:
+def system_function(problem: Problem, shape: Topology) -> ca.Function:
     """`p -> (M, K, D)` of a topology, built once per process: every number is in `p`, so any
-    problem of the same topology shares it. `names` are p's entries."""
-    return SYSTEM_FUNCTIONS.get(
-        shape, lambda: _build_function(problem, layout_of(problem, shape, names))
-    )
+    problem of the same topology shares it."""
+    return SYSTEM_FUNCTIONS.get(shape, lambda: _build_function(problem, shape))
 
 
 NUMERIC_SYSTEMS: StructureCache[Buffered] = StructureCache(size=64)
@@ -301,60 +631,154 @@ def numeric_system(shape: Topology, function: ca.Function) -> Buffered:
     return NUMERIC_SYSTEMS.get(shape, lambda: Buffered(dense(function)))
 
 
-def layout_of(problem: Problem, shape: Topology, names: tuple[str, ...]) -> Layout:
-    return LAYOUTS.get(shape, lambda: Layout.of(problem, shape, names))
+# The symbolic M, K, D over every body's coordinates, per bodies and elements (and their
+# dynamics, which add parameters): the variants of a problem differ only in the free DOFs, so
+# they share one assembly (its cost grows with the elements, a variant's slice of it does not).
+ASSEMBLIES: StructureCache[tuple[ca.SX, tuple[ca.SX, ...]]] = StructureCache(size=8)
 
 
-MOUNT_FIELDS = 16  # a mount's parameters: position (3), stiffness (3), rotation (9), loss factor
-BODY_FIELDS = 10  # a body's parameters: mass, cg (3), inertia (6)
+def _assembly(problem: Problem) -> tuple[ca.SX, tuple[ca.SX, ...]]:
+    parameters = problem_parameters(problem)
+    p = ca.SX.sym("p", len(parameters))
+    return p, assemble_full(problem, parameters, p)
 
 
-def _element_deflection(mount, cg_a, cg_b) -> ca.SX:
-    """W = T A (3 x 12): an element's deflection along its own axes u, v, w from the 12 CG
+def _build_function(problem: Problem, shape: Topology) -> ca.Function:
+    free = _free_indices(problem, shape.dofs)
+    p, (mass, stiffness, damping, static, local_maps, static_local) = ASSEMBLIES.get(
+        (shape.bodies, shape.elements, shape.dynamics), lambda: _assembly(problem)
+    )
+    return ca.Function(
+        "system",
+        [p],
+        [
+            mass[free, free],
+            stiffness[free, free],
+            damping[free, free],
+            static[free, free],
+            local_maps[:, free],
+            static_local,
+        ],
+        ["p"],
+        ["M", "K", "D", "Ks", "local_maps", "static_local"],
+    )
+
+
+# --- frequency-dependent stiffness ---------------------------------------------------------
+
+
+def _dynamic_values(problem: Problem) -> list[tuple[str, float]]:
+    """The parameters of tables and hydraulic fluids, after every other one."""
+    values = []
+    for mount in problem.mounts:
+        values += table_parameters(mount) + hydraulic_parameters(mount)
+    return values
+
+
+DYNAMIC_FUNCTIONS: StructureCache[tuple[ca.Function, ca.Function]] = StructureCache(size=64)
+
+
+def dynamic_functions(problem: Problem, shape: Topology) -> tuple[ca.Function, ca.Function]:
+    """`(p, f) -> (K', K'')` and `(p, f) -> the elements' ends and complex stiffness` of a
+    topology, built once per process."""
+    return DYNAMIC_FUNCTIONS.get(shape, lambda: _build_dynamic(problem, shape))
+
+
+def _build_dynamic(problem: Problem, shape: Topology) -> tuple[ca.Function, ca.Function]:
+    parameters = problem_parameters(problem)
+    free = _free_indices(problem, shape.dofs)
+    p, frequency = ca.SX.sym("p", len(parameters)), ca.SX.sym("f")
+    lookup = _Lookup(parameters, p)
+    column, size = _columns(problem), 6 * len(problem.bodies)
+    real, imag = ca.SX(size, size), ca.SX(size, size)
+    elements = []
+    for element, dynamics in zip(problem.elements, shape.dynamics, strict=True):
+        local = None
+        if isinstance(element, Mount):
+            local = local_complex_stiffness(lookup.__getitem__, element.name, dynamics, frequency)
+        springs = element_springs(lookup, element, column, size, local)
+        for spring in springs:
+            deflection = spring.deflection
+            real += deflection.T @ spring.real @ deflection
+            imag += deflection.T @ spring.imag @ deflection
+        force = springs[0]
+        elements += [force.first[:, free], force.second[:, free], force.real, force.imag]
+    stiffness = ca.Function(
+        "dynamic", [p, frequency], [real[free, free], imag[free, free]], ["p", "f"], ["K", "D"]
+    )
+    return stiffness, ca.Function("elements", [p, frequency], elements)
+
+
+def build_system(problem: Problem, variant: str | Variant | None = None) -> System:
+    chosen = variant if isinstance(variant, Variant) else problem.variant(variant)
+    shape = topology(problem, chosen)
+    function = system_function(problem, shape)
+    return System(problem, chosen, shape, problem_parameters(problem), function)
+
+
+# --- a designed mount's translational spring, for the reduced transcription -----------------
+
+MOUNT_FIELDS = 16  # a mount's first parameters: position (3), stiffness (3), rotation (9), loss
+
+
+@dataclass(frozen=True)
+class MountLayout:
+    """Where each mount's first `MOUNT_FIELDS` parameters sit in p and where the coordinates of
+    the bodies it joins sit among the free DOFs (-1: held, or ground). Fixed by the topology."""
+
+    parameters: np.ndarray  # (mounts, 16) indices into p
+    cgs: np.ndarray  # (mounts, 2, 3) the joined bodies' CG entries of p; len(p) for ground
+    coordinates: np.ndarray  # (mounts, 12) free-DOF index of A's and B's coordinates
+
+    @classmethod
+    def of(cls, problem: Problem, shape: Topology, parameters: ParameterVector) -> MountLayout:
+        free = {dof: k for k, dof in enumerate(shape.dofs)}
+        ground = len(parameters)  # an extra zero after p: the ground's CG
+
+        def coordinates(body: str) -> list[int]:
+            return [free.get((body, d), -1) for d in DIRECTIONS]
+
+        def cg(body: str) -> list[int]:
+            if body == GROUND:
+                return [ground] * 3
+            return [parameters.index(f"bodies.{body}.cg.{a}") for a in AXES]
+
+        mounts = problem.mounts
+        first = [parameters.index(f"mounts.{m.name}.position.x") for m in mounts]
+        return cls(
+            parameters=(np.array(first, int)[:, None] + np.arange(MOUNT_FIELDS)).reshape(
+                len(mounts), MOUNT_FIELDS
+            ),
+            cgs=np.array([[cg(b) for b in m.connects] for m in mounts], int).reshape(
+                len(mounts), 2, 3
+            ),
+            coordinates=np.array(
+                [[c for b in m.connects for c in coordinates(b)] for m in mounts], int
+            ).reshape(len(mounts), 12),
+        )
+
+
+def _mount_deflection(mount, cg_a, cg_b) -> ca.SX:
+    """W = T A (3 x 12): a mount's deflection along its own axes u, v, w from the 12 CG
     coordinates of the two bodies it joins (A's six, then B's), `A = [P(r - cg_A),
-    -P(r - cg_B)]`, T the rotation whose rows are the local axes."""
+    -P(r - cg_B)]`, T the rotation whose rows are the local axes. Its translational spring
+    adds `W' diag(k) W` to K (a mount without an attachment)."""
     position = mount[0:3]
     rotation = ca.reshape(mount[6:15], 3, 3).T
     return rotation @ ca.horzcat(point_map(position - cg_a), -point_map(position - cg_b))
 
 
-def _element_expressions(mount, cg_a, cg_b) -> tuple[ca.SX, ca.SX]:
-    """K = W' diag(k) W and D = eta K of one element over the 12 CG coordinates."""
-    deflection = _element_deflection(mount, cg_a, cg_b)
-    matrix = deflection.T @ ca.diag(mount[3:6]) @ deflection
-    return matrix, mount[15] * matrix
+MOUNT_FUNCTIONS: StructureCache[ca.Function] = StructureCache(size=2)
 
 
-ELEMENT_FUNCTIONS: StructureCache[ca.Function] = StructureCache(size=8)
-
-
-def _element_symbols() -> tuple[ca.SX, ca.SX, ca.SX]:
-    return ca.SX.sym("mount", MOUNT_FIELDS), ca.SX.sym("cg_a", 3), ca.SX.sym("cg_b", 3)
-
-
-def element_matrices() -> ca.Function:
-    """`element(mount, cg_a, cg_b) -> (K, D)`: one elastic element from its 16 parameters (in
-    the parameter vector's order) and the CGs of the bodies it joins, over their 12
-    coordinates. Every system function sums these; for an element to ground, B's columns drop.
-    """
+def mount_deflection() -> ca.Function:
+    """`deflection(mount, cg_a, cg_b) -> (W, dW)`: the W of `_mount_deflection` (3 x 12) and its
+    exact derivative by the position, dW/dr_c side by side (3 x 36). With K = W' diag(k) W,
+    these give K's derivatives by position and stiffness in closed form."""
 
     def build() -> ca.Function:
-        mount, cg_a, cg_b = _element_symbols()
-        return ca.Function(
-            "element", [mount, cg_a, cg_b], [*_element_expressions(mount, cg_a, cg_b)]
-        )
-
-    return ELEMENT_FUNCTIONS.get("element", build)
-
-
-def element_deflection() -> ca.Function:
-    """`deflection(mount, cg_a, cg_b) -> (W, dW)`: the W of `_element_deflection` (3 x 12)
-    and its exact derivative by the position, dW/dr_c side by side (3 x 36). With
-    K = W' diag(k) W, these give K's derivatives by position and stiffness in closed form."""
-
-    def build() -> ca.Function:
-        mount, cg_a, cg_b = _element_symbols()
-        deflection = _element_deflection(mount, cg_a, cg_b)
+        mount, cg_a, cg_b = ca.SX.sym("mount", MOUNT_FIELDS), ca.SX.sym("a", 3), ca.SX.sym("b", 3)
+        deflection = _mount_deflection(mount, cg_a, cg_b)
         slopes = [ca.jacobian(deflection, mount[c]) for c in range(3)]  # vec(W) by r_c
         return ca.Function(
             "deflection",
@@ -365,129 +789,4 @@ def element_deflection() -> ca.Function:
             ],
         )
 
-    return ELEMENT_FUNCTIONS.get("deflection", build)
-
-
-def body_function() -> ca.Function:
-    """`body(parameters) -> M`: the 6x6 mass matrix of one body from its 10 parameters."""
-
-    def build() -> ca.Function:
-        body = ca.SX.sym("body", BODY_FIELDS)
-        return ca.Function("body", [body], [body_mass_matrix(body[0], ca.vertsplit(body[4:10]))])
-
-    return ELEMENT_FUNCTIONS.get("body", build)
-
-
-@dataclass(frozen=True)
-class Layout:
-    """Where each body's and element's parameters sit in p, and where their coordinates sit
-    among the free DOFs (-1: held, or ground). Fixed by the topology."""
-
-    body_parameters: np.ndarray  # (bodies, 10) indices into p
-    body_coordinates: np.ndarray  # (bodies, 6) free-DOF index of each CG coordinate
-    mount_parameters: np.ndarray  # (mounts, 16) indices into p
-    mount_cgs: np.ndarray  # (mounts, 2, 3) the joined bodies' CG entries of p; len(p) for ground
-    mount_coordinates: np.ndarray  # (mounts, 12) free-DOF index of A's and B's coordinates
-    size: int  # free DOFs
-    parameter_count: int
-
-    @classmethod
-    def of(cls, problem: Problem, shape: Topology, names: tuple[str, ...]) -> Layout:
-        position = {name: i for i, name in enumerate(names)}
-        free = {dof: k for k, dof in enumerate(shape.dofs)}
-        ground = len(names)  # an extra zero after p: the ground's CG
-
-        def coordinates(body: str) -> list[int]:
-            return [free.get((body, d), -1) for d in DIRECTIONS]
-
-        def cg(body: str) -> list[int]:
-            return (
-                [ground] * 3
-                if body == GROUND
-                else [position[f"bodies.{body}.cg.{a}"] for a in AXES]
-            )
-
-        bodies = problem.body_names
-        mounts = problem.mounts
-        return cls(
-            body_parameters=np.array(
-                [position[f"bodies.{b}.mass"] + np.arange(BODY_FIELDS) for b in bodies], int
-            ),
-            body_coordinates=np.array([coordinates(b) for b in bodies], int),
-            mount_parameters=np.array(
-                [position[f"mounts.{m.name}.position.x"] + np.arange(MOUNT_FIELDS) for m in mounts],
-                int,
-            ).reshape(len(mounts), MOUNT_FIELDS),
-            mount_cgs=np.array([[cg(b) for b in m.connects] for m in mounts], int).reshape(
-                len(mounts), 2, 3
-            ),
-            mount_coordinates=np.array(
-                [
-                    [c for b in m.connects for c in (coordinates(b) if b != GROUND else [-1] * 6)]
-                    for m in mounts
-                ],
-                int,
-            ).reshape(len(mounts), 12),
-            size=len(shape.dofs),
-            parameter_count=len(names),
-        )
-
-    def scatter(self, coordinates: np.ndarray) -> ca.DM:
-        """The 0/1 matrix that adds blocks (columns of 6 or 12 coordinates, one block after the
-        other, each a square block in column-major order) into vec of the free-DOF matrix."""
-        count, width = coordinates.shape
-        n = self.size
-        block, i, j = np.meshgrid(
-            np.arange(count), np.arange(width), np.arange(width), indexing="ij"
-        )
-        rows, columns = coordinates[block, i], coordinates[block, j]
-        keep = (rows >= 0) & (columns >= 0)
-        source = (block * width + j) * width + i  # vec index within the horizontal stack
-        target = columns * n + rows
-        sparsity = ca.Sparsity.triplet(
-            n * n, count * width * width, target[keep].tolist(), source[keep].tolist()
-        )
-        return ca.DM(sparsity, 1.0)
-
-
-def _stacked(padded: ca.MX, indices: np.ndarray) -> ca.MX:
-    """The entries of `padded` at `indices` (rows: blocks), as columns, one per block."""
-    count, width = indices.shape
-    return ca.reshape(padded[indices.ravel().tolist()], width, count)
-
-
-def _build_function(problem: Problem, layout: Layout) -> ca.Function:
-    """M, K and D as one MX function of p: the body and element functions, mapped over the
-    bodies and elements, their blocks added into the free DOFs by constant 0/1 matrices.
-    Building it takes a few MX operations whatever the size; called on SX it inlines."""
-    n = layout.size
-    p = ca.MX.sym("p", layout.parameter_count)
-    padded = ca.vertcat(p, 0)
-    masses = body_function().map(len(problem.bodies))(_stacked(padded, layout.body_parameters))
-    mass = ca.reshape(layout.scatter(layout.body_coordinates) @ ca.vec(masses), n, n)
-    count = len(problem.mounts)
-    stiffness, damping = element_matrices().map(count)(
-        _stacked(padded, layout.mount_parameters),
-        _stacked(padded, layout.mount_cgs[:, 0]),
-        _stacked(padded, layout.mount_cgs[:, 1]),
-    )
-    scatter = layout.scatter(layout.mount_coordinates)
-    return ca.Function(
-        "system",
-        [p],
-        [
-            mass,
-            ca.reshape(scatter @ ca.vec(stiffness), n, n),
-            ca.reshape(scatter @ ca.vec(damping), n, n),
-        ],
-        ["p"],
-        ["M", "K", "D"],
-    )
-
-
-def build_system(problem: Problem, variant: str | Variant | None = None) -> System:
-    chosen = variant if isinstance(variant, Variant) else problem.variant(variant)
-    shape = topology(problem, chosen)
-    parameters = problem_parameters(problem)
-    function = system_function(problem, shape, parameters.names)
-    return System(problem, chosen, shape, parameters, function)
+    return MOUNT_FUNCTIONS.get("deflection", build)

@@ -47,7 +47,11 @@ class Mount:
     """An elastic element joining two bodies (or a body and ground) at one point.
 
     `stiffness` (N/m) acts along the local axes u, v, w; `rotation` holds those axes as rows,
-    in vehicle coordinates (the direction cosines of Eq. 3).
+    in vehicle coordinates (the direction cosines of Eq. 3; see `mountopt.rotations`).
+    `rotational_stiffness` (N m/rad) acts on the relative rotation of the two bodies about the
+    same local axes (a 6 x 6 bushing). `attachment_stiffness` (N/m, along u, v, w) is a lossless
+    bracket in series with the mount's complex stiffness on each local axis,
+    `1/k* = 1/k*_mount + 1/k_attachment`; None is a rigid attachment.
     """
 
     name: str
@@ -60,6 +64,75 @@ class Mount:
         (0.0, 0.0, 1.0),
     )
     loss_factor: float = 0.0
+    rotational_stiffness: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    attachment_stiffness: tuple[float, float, float] | None = None
+    # Frequency dependence (both optional, both may be given): a measured table, and a
+    # hydraulic fluid term along one axis. Without them the stiffness is constant.
+    dynamic: DynamicTable | None = None
+    hydraulic: Hydraulic | None = None
+    static_stiffness: tuple[float, float, float] | None = None  # N/m; None: stiffness / ratio
+
+    @property
+    def frequency_dependent(self) -> bool:
+        return self.dynamic is not None or self.hydraulic is not None
+
+
+@dataclass(frozen=True)
+class Rod:
+    """A torque rod: a rigid link between two points with a bushing at each end, stiff only
+    along its axis. End 1 sits on `connects[0]`, end 2 on `connects[1]`; `stiffness` holds the
+    two bushings' axial stiffness (N/m), in series: `1/k = 1/k1 + 1/k2`."""
+
+    name: str
+    connects: tuple[str, str]
+    ends: tuple[tuple[float, float, float], tuple[float, float, float]]
+    stiffness: tuple[float, float]
+    loss_factor: float = 0.0
+    # Rods have constant stiffness: no table, no fluid.
+    dynamic = None
+    hydraulic = None
+    frequency_dependent = False
+
+    @property
+    def axial_stiffness(self) -> float:
+        first, second = self.stiffness
+        return first * second / (first + second)
+
+    @property
+    def axis(self) -> np.ndarray:
+        """The unit vector from end 1 to end 2."""
+        span = np.subtract(self.ends[1], self.ends[0])
+        return span / np.linalg.norm(span)
+
+
+@dataclass(frozen=True)
+class DynamicTable:
+    """Measured dynamic stiffness k'(f) and loss factor eta(f) of an element, per local axis.
+
+    `stiffness` (N/m) and `loss_factor` hold one row (u, v, w) per frequency. The element's own
+    `stiffness` scales the curve: k'(f) = k * table(f) / table(f_1), with f_1 the first
+    frequency, so a design variable on the stiffness keeps the curve's shape.
+    """
+
+    frequencies_hz: tuple[float, ...]
+    stiffness: tuple[tuple[float, float, float], ...]
+    loss_factor: tuple[tuple[float, float, float], ...]
+
+
+@dataclass(frozen=True)
+class Hydraulic:
+    """The fluid of a hydraulic mount, along one local axis, in the lumped effective form:
+
+        K*(w) = k_r (1 + i eta_r) + i w b_r + k_f (-w^2 m_e + i w c_e) / (k_f - w^2 m_e + i w c_e)
+
+    k_r and eta_r are the element's own stiffness along `axis` and its loss factor (or its
+    table); k_f = A_p^2 / C_1 (N/m), m_e = A_p^2 I_i (kg), c_e = A_p^2 R_i (N s/m)."""
+
+    axis: int  # 0, 1, 2 for u, v, w
+    fluid_stiffness: float  # k_f, N/m
+    fluid_mass: float  # m_e, kg
+    track_damping: float  # c_e, N s/m
+    rubber_damping: float = 0.0  # b_r, N s/m: viscous damping of the main rubber
 
 
 @dataclass(frozen=True)
@@ -99,6 +172,19 @@ class Problem:
     excitations: dict[str, Excitation] = field(default_factory=dict)
     source: str = ""  # the file it came from, for messages
     warnings: tuple[str, ...] = ()  # physically odd but legal input, found when loading
+    # Frequency-dependent elements: the frequency (Hz) at which modes evaluate their stiffness;
+    # None evaluates it at each mode's own frequency (a fixed-point iteration).
+    modal_frequency_hz: float | None = None
+    crank_axis: tuple[float, float, float] | None = None  # unit vector, vehicle axes
+    stiffness_ratio: float = 1.0  # dynamic / static, for mounts without static_stiffness
+    load_cases: tuple[LoadCase, ...] = ()
+    limits: Limits = field(default_factory=lambda: Limits())
+    rods: tuple[Rod, ...] = ()
+
+    @property
+    def elements(self) -> tuple[Mount | Rod, ...]:
+        """Every elastic element: the mounts, then the rods (the model's order)."""
+        return (*self.mounts, *self.rods)
 
     @property
     def body_names(self) -> tuple[str, ...]:
@@ -122,6 +208,42 @@ class Problem:
 
 
 @dataclass(frozen=True)
+class PointLoad:
+    """A static force (N) and moment (N m) on a body, the force acting at `at` (m)."""
+
+    body: str
+    force: tuple[float, float, float]
+    moment: tuple[float, float, float]
+    at: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class LoadCase:
+    """A static load case: gravity (m/s^2) on every free body at its CG, and point loads.
+
+    A torque about the crank axis is a point load with a moment only, at the body's CG."""
+
+    name: str
+    gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    loads: tuple[PointLoad, ...] = ()
+
+
+Limit = tuple[float, float, float] | None  # the largest |value| along u, v, w; None: none
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Static limits per element, in the order of `Problem.mounts`: local deflection (m) and
+    force (N)."""
+
+    deflection: tuple[Limit, ...] = ()
+    force: tuple[Limit, ...] = ()
+
+    def __bool__(self) -> bool:
+        return any(v is not None for v in (*self.deflection, *self.force))
+
+
+@dataclass(frozen=True)
 class Load:
     """Harmonic force (N) and moment (N m) amplitudes at a body's CG, all in phase."""
 
@@ -135,6 +257,61 @@ class Excitation:
     name: str
     frequency_hz: float
     loads: tuple[Load, ...]
+
+
+@dataclass(frozen=True)
+class Amplitude:
+    """An amplitude against engine speed: linear between the points (rpm, value); one point is
+    a constant."""
+
+    rpm: tuple[float, ...]
+    values: tuple[float, ...]
+
+    def at(self, rpm: np.ndarray) -> np.ndarray:
+        return np.interp(rpm, self.rpm, self.values)
+
+
+@dataclass(frozen=True)
+class Unbalance:
+    """The second-order free force of an inline four, `4 m r w^2 (r/l)` along the cylinder
+    axis (the leading term of the slider-crank series; w the crank speed)."""
+
+    mass: float  # kg, reciprocating mass per cylinder (piston, rings, pin, rod small end)
+    crank_radius: float  # m
+    rod_length: float  # m
+    cylinders: int = 4
+
+    def at(self, rpm: np.ndarray) -> np.ndarray:
+        omega = 2 * np.pi * np.asarray(rpm, float) / 60
+        r = self.crank_radius
+        return self.cylinders * self.mass * r * omega**2 * (r / self.rod_length)
+
+
+@dataclass(frozen=True)
+class OrderExcitation:
+    """One engine order over a speed range: a torque about an axis and a force along one, on
+    one body, harmonic at `order * rpm / 60` Hz.
+
+    The torque acts on the body (a couple); the force acts at `at` (default the CG). The
+    torque's phase is relative to the force's.
+    """
+
+    name: str
+    rpm: tuple[float, float]
+    order: float
+    body: str
+    torque: Amplitude | None = None  # N m
+    torque_axis: tuple[float, float, float] = (0.0, 1.0, 0.0)  # unit vector
+    torque_phase: float = 0.0  # rad
+    force: Amplitude | Unbalance | None = None  # N
+    force_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)  # unit vector
+    force_at: tuple[float, float, float] | None = None  # m; None: the CG
+
+    def speeds(self, points: int) -> np.ndarray:
+        return np.linspace(self.rpm[0], self.rpm[1], points)
+
+    def frequencies_hz(self, rpm: np.ndarray) -> np.ndarray:
+        return self.order * np.asarray(rpm, float) / 60
 
 
 @dataclass(frozen=True)
@@ -152,6 +329,18 @@ class DesignVariable:
     initial: tuple[float, ...]
     to_file: float
     scalar: bool  # the path names one component, so the file value is a number, not a list
+    rotation: RotationDesign | None = None  # for `orientation.euler_deg`: angles, not parameters
+
+
+@dataclass(frozen=True)
+class RotationDesign:
+    """A designed mount inclination: its Euler angles set its rotation entries, which the model
+    holds as parameters (`mounts.<name>.rotation.<u|v|w>.<x|y|z>`)."""
+
+    mount: str
+    sequence: str
+    nominal: tuple[float, float, float]  # rad, about x, y, z: the angles the design does not set
+    components: tuple[int, ...]  # the angles (0 x, 1 y, 2 z) this variable sets, in its order
 
 
 @dataclass(frozen=True)
@@ -162,6 +351,27 @@ class SolverSettings:
     name: str | None = None
     options: dict = field(default_factory=dict)
     transcription: str | None = None  # "full" or "reduced"
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    """The `optimization.search` block: how `solve` looks for the best of many local optima.
+
+    A space-filling sample of the design box is screened with the batched modal analysis;
+    local solves start from the initial design, then from the best screened designs of each
+    mode order in turn and from refinements of the best optimum, until `hits` independent
+    starts have reached the best verified optimum, `starts` solves have run, or `time_s` has
+    passed. The defaults were chosen by measurement (README, "The search for the best
+    design"); `time_s` is only a safety cap, far above what they need, because a stop by the
+    clock is the one stop that a rerun may not repeat.
+    """
+
+    screen: int = 4096  # designs screened; 0: none (starts from the initial design alone)
+    starts: int = 32  # local solves at most, the initial design's included
+    hits: int = 3  # stop when this many independent starts reached the best; 0: never
+    tolerance: float = 1e-4  # relative: two local optima this close are the same one
+    seed: int = 0  # of the screening sample
+    time_s: float = 60.0  # safety cap on the whole search (s)
 
 
 C = TypeVar("C")
@@ -178,8 +388,10 @@ class Optimization:
     variant: str
     variables: tuple[DesignVariable, ...]
     criteria: tuple = ()
+    frame: str = "vehicle"  # of the decoupling rates: vehicle, tra or principal (`frames`)
     mode_order: tuple[str, ...] | None = None  # tracked directions, ascending in frequency
     solver: SolverSettings = SolverSettings()
+    search: SearchSettings = SearchSettings()
 
     def criterion(self, kind: type[C]) -> C | None:
         """The criterion of class `kind` in force, or None."""

@@ -8,8 +8,12 @@ feasiblesqpmethod, ...), with the problem file's `solver.options` merged over th
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import ctypes
+import io
 import os
+import re
 import sys
 import time
 from collections.abc import Callable
@@ -20,6 +24,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .children import die_with_parent
 from .errors import InputError
 
 
@@ -127,6 +132,19 @@ class SolverRun:
     objective: float | None
     message: str = ""
     evaluations: int = 0
+    g: np.ndarray | None = None  # the constraints at x
+    lam_g: np.ndarray | None = None  # their Lagrange multipliers (casadi's sign: < 0 on a lower
+    lam_x: np.ndarray | None = None  # bound, > 0 on an upper), and those of the bounds on x
+
+
+# The solver of each transcription when none is named: the fastest by measurement
+# (results/bench.md): exact-Hessian SQP on the design alone, IPOPT where the eigenpairs are
+# variables. No transcription named: the default, reduced.
+DEFAULT_BY_TRANSCRIPTION = {"full": "ipopt", "reduced": "sqp"}
+
+
+def default_solver(transcription: str | None) -> str:
+    return DEFAULT_BY_TRANSCRIPTION[transcription or "reduced"]
 
 
 def fallback(name: str) -> str | None:
@@ -158,6 +176,38 @@ def resolve(name: str, options: dict | None = None, where: str = "solver") -> tu
             ]
         )
     return plugin, _merge(defaults, options or {})
+
+
+@contextlib.contextmanager
+def _silenced():
+    """Nothing reaches stdout meanwhile: neither Python's stream (CasADi prints there) nor
+    file descriptor 1 (C libraries print there), so that a --json stdout stays one document."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        with contextlib.redirect_stdout(io.StringIO()):
+            yield
+    finally:
+        ctypes.CDLL(None).fflush(None)  # C's buffered output goes to /dev/null, not later to 1
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+def refused_options(name: str, options: dict | None) -> str | None:
+    """Why the solver refuses `options` (an unknown name, a wrong type), or None: CasADi checks
+    them when it builds a solver, here for a one-variable NLP (about a millisecond)."""
+    plugin, merged = resolve(name, options)
+    x = ca.SX.sym("x")
+    try:
+        with _silenced():  # a plugin may print a banner (qpOASES does) when it is built
+            ca.nlpsol("mountopt_options", plugin, {"x": x, "f": x**2}, merged)
+    except RuntimeError as error:
+        reason = str(error).strip().splitlines()[-1]
+        return f"{plugin} refused them: {re.sub(r'^.*?[.]cpp:[0-9]+: ', '', reason)}"
+    return None
 
 
 def build(
@@ -244,6 +294,9 @@ def run(solver: ca.Function, name: str, arguments: dict[str, np.ndarray]) -> Sol
         x=np.array(result["x"]).ravel(),
         objective=float(result["f"]),
         evaluations=evaluations,
+        g=np.array(result["g"]).ravel(),
+        lam_g=np.array(result["lam_g"]).ravel(),
+        lam_x=np.array(result["lam_x"]).ravel(),
     )
 
 
@@ -254,7 +307,8 @@ class SolverCrash(Exception):
     """The child process that ran a solver died; the parent is fine."""
 
 
-def _child(connection, function: Callable, args: tuple, stdout_to: int | None) -> None:
+def _child(connection, function: Callable, args: tuple, stdout_to: int | None, parent: int) -> None:
+    die_with_parent(parent)
     if stdout_to is not None:  # solver chatter must not reach a --json stdout
         sys.stdout.flush()
         os.dup2(stdout_to, 1)
@@ -286,7 +340,9 @@ def isolated(
         return function(*args)
     context = multiprocessing.get_context("fork")
     receiver, sender = context.Pipe(duplex=False)
-    child = context.Process(target=_child, args=(sender, function, args, stdout_to), daemon=True)
+    child = context.Process(
+        target=_child, args=(sender, function, args, stdout_to, os.getpid()), daemon=True
+    )
     child.start()
     sender.close()
     try:

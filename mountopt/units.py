@@ -17,6 +17,17 @@ STANDARD_GRAVITY = 9.80665  # m/s^2 in one g
 
 # SI per file unit, by the field a design path names.
 FILE_UNITS: dict[str, float] = {"position": MM, "stiffness": N_PER_MM, "loss_factor": 1.0}
+FILE_UNITS |= {
+    "rotational_stiffness": 1.0,  # N m/rad in the file too
+    "attachment_stiffness": N_PER_MM,
+    "orientation.euler_deg": DEGREE,
+}
+FILE_UNIT_NAMES: dict[str, str] = {"position": "mm", "stiffness": "N/mm", "loss_factor": ""}
+FILE_UNIT_NAMES |= {
+    "rotational_stiffness": "N m/rad",
+    "attachment_stiffness": "N/mm",
+    "orientation": "deg",  # mounts.<name>.orientation.euler_deg
+}
 
 
 def to_mm(metres):

@@ -6,36 +6,31 @@ The random systems come from `mountopt.synthetic`, which the benchmarks use too.
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
+import casadi as ca
 import numpy as np
+import yaml
 
-from mountopt.analysis.modal import analyse, body_modes
 from mountopt.criteria import BodyResponse
-from mountopt.problem import Problem, Variant
+from mountopt.problem import GROUND, Problem, Rod, Variant
 from mountopt.synthetic import random_problem, random_rotation, tensor_to_inertia
 
+OEM_PATH = Path(__file__).resolve().parents[1] / "problems" / "oem.yaml"
+
 __all__ = [
-    "numeric_f1_and_frequencies",
+    "edited_oem",
+    "implicit_jacobian",
     "oracle_input",
     "random_problem",
     "random_rotation",
+    "setting",
     "tensor_to_inertia",
     "transformed",
+    "with_elements",
     "with_response_weight",
     "with_variant",
 ]
-
-
-def numeric_f1_and_frequencies(prepared, design: np.ndarray) -> tuple[float, np.ndarray]:
-    """F1 and the tracked frequencies from the numeric modal analysis alone (no clipping to
-    the bounds, so that central differences work on a bound)."""
-    system, space = prepared.system, prepared.space
-    result = analyse(system, space.parameters(design, system.parameters.nominal))
-    modes = {m.direction: m for m in body_modes(result, prepared.problem.powertrain)}
-    tracked = [modes[d] for d in prepared.tracking.directions]
-    return len(tracked) - sum(m.decoupling for m in tracked), np.array(
-        [m.frequency_hz for m in tracked]
-    )
 
 
 def with_response_weight(problem: Problem, weight: float) -> Problem:
@@ -69,7 +64,33 @@ def transformed(problem: Problem, rotation: np.ndarray, shift: np.ndarray) -> Pr
         )
         for m in problem.mounts
     )
-    return replace(problem, bodies=bodies, mounts=mounts)
+    rods = tuple(replace(r, ends=tuple(map(point, r.ends))) for r in problem.rods)
+    return replace(problem, bodies=bodies, mounts=mounts, rods=rods)
+
+
+def with_elements(problem: Problem, rng: np.random.Generator) -> Problem:
+    """The problem with random rotational stiffness on every mount (N m/rad), an attachment
+    in series on every other mount, and a torque rod from each body to the next one (or to
+    ground) between random points within 0.5 m of the body's CG. An attached mount is
+    undamped: the loss factor changes the real part of a complex series (an undamped oracle
+    could not compare it; `test_elements.py` checks that series by its complex closed form)."""
+    mounts = tuple(
+        replace(
+            m,
+            rotational_stiffness=tuple(rng.uniform(0.0, 3e3, 3)),
+            attachment_stiffness=tuple(rng.uniform(1e5, 1e6, 3)) if k % 2 == 0 else None,
+            loss_factor=m.loss_factor if k % 2 else 0.0,
+        )
+        for k, m in enumerate(problem.mounts)
+    )
+    names = [*problem.body_names, GROUND]
+    rods = []
+    for k, body in enumerate(problem.bodies):
+        centre = np.asarray(body.cg)
+        ends = tuple(tuple(centre + rng.uniform(-0.5, 0.5, 3)) for _ in range(2))
+        stiffness = tuple(rng.uniform(1e5, 5e5, 2))
+        rods.append(Rod(f"rod_{k}", (body.name, names[k + 1]), ends, stiffness))
+    return replace(problem, mounts=mounts, rods=tuple(rods))
 
 
 def oracle_input(problem: Problem, variant: Variant) -> tuple[dict, list, dict]:
@@ -84,7 +105,64 @@ def oracle_input(problem: Problem, variant: Variant) -> tuple[dict, list, dict]:
             "position": list(m.position),
             "stiffness": list(m.stiffness),
             "rotation": np.asarray(m.rotation),
+            "rotational_stiffness": list(m.rotational_stiffness),
+            "attachment_stiffness": m.attachment_stiffness,
         }
         for m in problem.mounts
     ]
+    elements += [
+        {"connects": r.connects, "ends": r.ends, "stiffness": r.stiffness} for r in problem.rods
+    ]
     return bodies, elements, {k: list(v) for k, v in variant.free.items()}
+
+
+def setting(path, value):
+    """A change to a parsed problem file: the field at `path` (keys and indices) set."""
+
+    def change(document):
+        target = document
+        for key in path[:-1]:
+            target = target[key]
+        target[path[-1]] = value
+
+    return change
+
+
+def edited_oem(change) -> str:
+    """The text of problems/oem.yaml with `change` applied to its parsed values."""
+    document = yaml.safe_load(OEM_PATH.read_text())
+    change(document)
+    return yaml.safe_dump(document, sort_keys=False)
+
+
+def implicit_jacobian(prepared, design: np.ndarray, expressions) -> np.ndarray:
+    """d h / d(design) along the NLP's equalities (eigen-residuals, normalizations and any
+    criterion's), from CasADi's Jacobians at the warm start of `design`: `expressions(nlp)`
+    gives h in terms of the folded NLP's x."""
+    nlp = prepared.transcription.nlp.folded()
+    x, size = nlp.x, prepared.space.size
+    held = nlp.g[np.flatnonzero(nlp.lbg == nlp.ubg)]
+    design_part, rest = x[:size], x[size:]
+    h = expressions(nlp)
+    parts = [ca.jacobian(e, v) for e in (held, h) for v in (design_part, rest)]
+    g_x, g_y, h_x, h_y = (
+        np.array(v) for v in ca.Function("j", [x], parts)(prepared.transcription.warm_start(design))
+    )
+    return h_x - h_y @ np.linalg.solve(g_y, g_x)
+
+
+def solve_nl(path) -> tuple[float, bool]:
+    """The objective and success of IPOPT on an exported `.nl`, read by CasADi's reader (its
+    MX graph expanded to SX: the Hessian and the solve are many times faster)."""
+    builder = ca.NlpBuilder()
+    builder.import_nl(str(path), {"verbose": False})
+    x = ca.vertcat(*builder.x)
+    functions = ca.Function("nl", [x], [builder.f, ca.vertcat(*builder.g)]).expand()
+    symbols = ca.SX.sym("x", x.numel())
+    f, g = functions(symbols)
+    options = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}}
+    solver = ca.nlpsol("nl", "ipopt", {"x": symbols, "f": f, "g": g}, options)
+    result = solver(
+        x0=builder.x_init, lbx=builder.x_lb, ubx=builder.x_ub, lbg=builder.g_lb, ubg=builder.g_ub
+    )
+    return float(result["f"]), bool(solver.stats()["success"])

@@ -48,8 +48,8 @@ SECTIONS = (
     "### Scaled against unscaled formulation",
     "## 2. Cost against problem size",
     "## Batch evaluation",
-    "## Multi-start",
     "## Build-cost alternatives",
+    "## 3. The global search",
     "## Start-up",
 )
 
@@ -78,6 +78,7 @@ def test_the_quick_benchmark_writes_json_with_every_section(quick_run):
         "scaling",
         "batch",
         "build_alternatives",
+        "search",
     ):
         assert key in document
     assert {"cpu", "cores", "python", "casadi", "numpy", "scipy", "ipopt"} <= set(
@@ -101,9 +102,12 @@ def test_the_quick_benchmark_writes_json_with_every_section(quick_run):
     row = document["scaling"][0]
     assert {"dof", "mounts", "mountopt", "mountopt_cached", "analytic_peer", "slsqp_fd"} <= set(row)
     assert {"version", "solve_vs_imports", "modes_vs_imports"} <= set(document["startup"])
-    assert {"starts", "best_F1", "per_start_s"} <= set(document["multi_start"])
+    search = document["search"]
+    assert {"problems", "rows", "summary", "oem"} <= set(search)
+    assert {"default@all", "single@all", "starts_16@all", "evolution@all"} <= set(search["summary"])
+    assert search["oem"]["status"] == "optimal"
     names = {t["name"] for t in document["targets"]}
-    assert TARGETS | {"solve_process", "frf_process"} == names
+    assert TARGETS | {"solve_process", "frf_process", "search_hit_rate"} == names
     assert "growth" in document
     assert all(isinstance(t["met"], bool) for t in document["targets"])
 

@@ -7,7 +7,7 @@ import multiprocessing
 
 import pytest
 
-from mountopt import optimize
+from mountopt import optimize, solvers
 from mountopt.cache import DISK
 
 
@@ -35,7 +35,7 @@ def test_a_full_space_solver_is_saved_and_loaded_as_the_same_solver(oem, folder,
         raise AssertionError("built again instead of loaded")
 
     with monkeypatch.context() as patched:
-        patched.setattr(optimize.solvers, "build", no_build)
+        patched.setattr(solvers, "build", no_build)
         loaded = optimize.solve(_full(oem))
     assert loaded.status == built.status == "optimal"
     assert loaded.iterations == built.iterations

@@ -6,14 +6,14 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import casadi as ca
 import numpy as np
 import pytest
-from builders import numeric_f1_and_frequencies as numeric
-from scipy.optimize import nnls
+from derivatives import assert_derivatives_match, design_point
+from kkt import kkt_residual
 
-from mountopt.criteria import Band, Separation
-from mountopt.optimize import multi_start, prepare, solve
+from mountopt.criteria import Band
+from mountopt.optimize import prepare, search, solve
+from mountopt.problem import SearchSettings
 from mountopt.solvers import Status
 
 
@@ -35,51 +35,10 @@ def reduced_solution(oem):
     return solve(prepared)
 
 
-def _implicit_derivatives(prepared, design):
-    """dF1/dx and df/dx along the eigen-residual manifold, from CasADi's Jacobians."""
-    transcription = prepared.transcription
-    nlp = transcription.nlp.folded()
-    x, n_design = nlp.x, prepared.space.size
-    g = nlp.g[np.flatnonzero(nlp.lbg == nlp.ubg)]
-    design_part, rest = x[:n_design], x[n_design:]
-    f1 = nlp.template.outputs(x, ca.SX(0, 1))[nlp.template.outputs.index_out("decoupling_F1")]
-    jacobians = ca.Function(
-        "j",
-        [x],
-        [
-            ca.jacobian(g, design_part),
-            ca.jacobian(g, rest),
-            ca.gradient(f1, design_part),
-            ca.gradient(f1, rest),
-        ],
-    )
-    point = transcription.warm_start(design)
-    g_x, g_y, f_x, f_y = (np.array(v) for v in jacobians(point))
-    sensitivity = -np.linalg.solve(g_y, g_x)  # dy/dx
-    return f_x.ravel() + f_y.ravel() @ sensitivity, sensitivity[: len(prepared.tracking)]
-
-
 @pytest.mark.parametrize("seed", [None, 3])
 def test_casadi_derivatives_match_finite_differences_of_the_modal_analysis(prepared, seed):
-    size = prepared.space.size
-    design = (
-        prepared.space.normalized(prepared.space.initial)
-        if seed is None
-        else np.random.default_rng(seed).uniform(0.2, 0.8, size)
-    )
-    gradient, frequency_jacobian = _implicit_derivatives(prepared, design)
-    step = 1e-6
-    for k in range(size):
-        e = np.zeros(size)
-        e[k] = step
-        (f1_plus, freq_plus), (f1_minus, freq_minus) = (
-            numeric(prepared, design + e),
-            numeric(prepared, design - e),
-        )
-        assert gradient[k] == pytest.approx((f1_plus - f1_minus) / (2 * step), abs=2e-6)
-        np.testing.assert_allclose(
-            frequency_jacobian[:, k], (freq_plus - freq_minus) / (2 * step), atol=2e-5
-        )
+    design = design_point(prepared, seed)
+    assert_derivatives_match(prepared, design, range(prepared.space.size))
 
 
 @pytest.mark.parametrize(
@@ -100,63 +59,20 @@ def test_solvers_and_transcriptions_reach_the_same_verified_optimum(
     assert ipopt_solution.optimal.decoupling < ipopt_solution.initial.decoupling
 
 
-def _active_constraint_gradients(prepared, design, frequencies, step=1e-6):
-    """Gradients of the active inequalities c(x) >= 0 (bounds, band, separation)."""
-    settings = prepared.settings
-    size = design.size
-    jacobian = np.zeros((len(frequencies), size))
-    for k in range(size):
-        e = np.zeros(size)
-        e[k] = step
-        jacobian[:, k] = (numeric(prepared, design + e)[1] - numeric(prepared, design - e)[1]) / (
-            2 * step
-        )
-    columns = []
-    for k in range(size):
-        if design[k] < 1e-5:
-            columns.append(np.eye(size)[k])
-        elif design[k] > 1 - 1e-5:
-            columns.append(-np.eye(size)[k])
-    band, separation = settings.criterion(Band), settings.criterion(Separation)
-    low, high = band.lower_hz, band.upper_hz
-    for j, f in enumerate(frequencies):
-        if f < low + 1e-6:
-            columns.append(jacobian[j])
-        if f > high - 1e-6:
-            columns.append(-jacobian[j])
-    for a, b in separation.structure(prepared.setup):
-        if frequencies[b] - frequencies[a] < separation.min_hz + 1e-6:
-            columns.append(jacobian[b] - jacobian[a])
-    return np.array(columns).T
-
-
 @pytest.mark.parametrize("which", ["ipopt_solution", "reduced_solution"])
 def test_the_optimum_satisfies_kkt_checked_by_finite_differences(prepared, which, request):
     """Stationarity with non-negative multipliers, from the numeric analysis alone."""
-    solution = request.getfixturevalue(which)
-    design = prepared.space.normalized(solution.design_values)
-    frequencies = np.array([m.frequency_hz for m in solution.optimal.modes])
-    step = 1e-6
-    gradient = np.array(
-        [
-            (numeric(prepared, design + step * e)[0] - numeric(prepared, design - step * e)[0])
-            / (2 * step)
-            for e in np.eye(design.size)
-        ]
-    )
-    active = _active_constraint_gradients(prepared, design, frequencies)
-    multipliers, residual = nnls(active, gradient)
-    assert residual < 1e-4 * np.linalg.norm(gradient)
-    assert active.shape[1] >= 1 and np.all(multipliers >= 0)
+    residual, active = kkt_residual(prepared, request.getfixturevalue(which))
+    assert residual < 1e-4 and active >= 1
 
 
 @pytest.mark.parametrize("transcription", ["full", "reduced"])
-def test_a_multi_start_finds_no_better_verified_point(oem, ipopt_solution, transcription):
-    best = multi_start(oem, starts=6, seed=1, transcription=transcription)
-    assert best.starts == 7
+def test_a_search_finds_no_better_verified_point(oem, ipopt_solution, transcription):
+    settings = SearchSettings(screen=1024, starts=7, hits=0, seed=1)
+    best = search(oem, settings, transcription=transcription)
+    assert best.starts == 7 and best.search.screened == 1024
     assert best.optimal.decoupling >= ipopt_solution.optimal.decoupling - 1e-6
-    found = [o for o in best.start_objectives if o is not None]
-    assert len(found) >= 2
+    assert sum(f is not None for f in best.search.results) >= 2
 
 
 def test_the_band_and_separation_hold_at_the_verified_optimum(ipopt_solution, prepared):

@@ -15,8 +15,8 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 import pytest
-from builders import numeric_f1_and_frequencies as numeric
 from builders import with_response_weight
+from kkt import numeric_f1_and_frequencies as numeric
 
 from mountopt.errors import InputError
 from mountopt.optimize import prepare, solve
@@ -164,18 +164,17 @@ def test_the_tracked_modes_are_the_analysis_ones_along_a_path(reduced):
 
 
 def test_an_explicit_reduced_transcription_with_a_solver_it_cannot_feed_is_named(oem):
-    with pytest.raises(InputError, match=r"^transcription: the reduced transcription runs"):
+    with pytest.raises(InputError, match=r"^transcription: .* optimization.solver.name: uno"):
         prepare(oem, "uno", transcription="reduced")
     assert prepare(oem, "uno").settings.solver.transcription == "full"
 
 
-def test_a_design_of_a_body_parameter_is_named_in_the_reduced_transcription(oem):
-    variable = DesignVariable(
-        "bodies.engine.mass", ("bodies.engine.mass",), (150.0,), (190.0,), (168.8,), 1.0, True
-    )
+def test_a_design_the_reduced_transcription_does_not_take_is_named(oem):
+    path = "mounts.left.rotational_stiffness.u"
+    variable = DesignVariable(path, (path,), (0.0,), (100.0,), (0.0,), 1.0, True)
     settings = replace(oem.optimization, variables=(*oem.optimization.variables, variable))
     problem = replace(oem, optimization=settings)
-    with pytest.raises(InputError, match="mount positions, stiffnesses and loss factors"):
+    with pytest.raises(InputError, match="positions, stiffnesses and loss factors of mounts"):
         prepare(problem, transcription="reduced")
     assert solve(prepare(problem, transcription="full")).status in ("optimal", "not_converged")
 

@@ -51,9 +51,17 @@ def test_solve_prints_one_json_document_and_writes_every_file(solved):
     assert document["objectives"]["decoupling"] == pytest.approx(
         6 - sum(m["decoupling"] for m in document["optimal"]["modes"])
     )
-    for name in ("solution.json", "report.md", "decoupling.png", "optimized.yaml"):
+    for name in (
+        "solution.json",
+        "report.md",
+        "decoupling.png",
+        "optimized.yaml",
+        "solution_layout.png",
+    ):
         assert (out / name).stat().st_size > 0
     assert json.loads((out / "solution.json").read_text())["status"] == "optimal"
+    active = [row["name"] for row in document["active_constraints"]["constraints"]]
+    assert active[:2] == ["band[x]", "band[ry]"] and len(active) == 14  # and 12 design bounds
     assert "Status: optimal" in (out / "report.md").read_text()
 
 
@@ -107,7 +115,8 @@ def test_a_reduced_transcription_asked_of_a_solver_it_cannot_feed_names_the_flag
         "solve", OEM, "--transcription", "reduced", "--solver", "uno", "--out", tmp_path
     )
     assert result.returncode == 2 and "Traceback" not in result.stderr
-    assert "error: --transcription: the reduced transcription runs with" in result.stderr
+    error = "error: --transcription: the reduced transcription cannot take optimization.solver.name"
+    assert error in result.stderr
 
 
 def test_an_impossible_band_exits_1_and_the_report_says_so(tmp_path):

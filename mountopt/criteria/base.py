@@ -10,7 +10,10 @@ A criterion is one module of this package. Side by side, it holds:
   of a problem is an NLP parameter declared through `data`, or a bound, and `numeric(setup)`
   gives those numbers. So one NLP, and one solver, serve every problem of a structure;
 - its numeric check, `check(analysis, setup)`: the same quantity computed from a numeric
-  analysis of a design, which verification, the reports and Monte Carlo studies read.
+  analysis of a design, which verification, the reports and Monte Carlo studies read;
+- optionally its batch form, `batch_check(batch, setup)`: `check` for many designs at once,
+  vectorized over a `TrackedBatch`, which the global search's screening and Monte Carlo pass
+  rates read.
 
 Transcriptions ask criteria for their terms; a criterion never knows which transcription,
 solver or output asked.
@@ -19,7 +22,7 @@ solver or output asked.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Hashable, Mapping
+from collections.abc import Callable, Hashable, Iterable, Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -27,12 +30,23 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import casadi as ca
 import numpy as np
 
-from ..analysis.tracked import DesignAnalysis, Tracking
+from ..analysis.tracked import DesignAnalysis, TrackedBatch, Tracking
+from ..problem import DIRECTIONS
 
 if TYPE_CHECKING:
     from ..design import DesignSpace
     from ..model import System
-    from ..problem import Body, Excitation, Optimization, Problem
+    from ..problem import (
+        Body,
+        DesignVariable,
+        Excitation,
+        Limits,
+        LoadCase,
+        Mount,
+        Optimization,
+        OrderExcitation,
+        Problem,
+    )
 
 
 DEFAULT_FREQUENCY_HZ = 10.0  # scales the residuals when no criterion suggests a frequency
@@ -56,11 +70,37 @@ class Conversion:
     variant: str
     free: Mapping[str, tuple[str, ...]]  # the variant's free DOFs by body
     bodies: Mapping[str, Body]
-    excitations: Mapping[str, Excitation]
+    excitations: Mapping[str, Excitation | OrderExcitation]
+    mounts: Mapping[str, Mount] = field(default_factory=dict)
+    variables: tuple[DesignVariable, ...] = ()  # the optimization's design variables
+    criteria: tuple[Criterion, ...] = ()  # those converted before this one (registry order)
+    crank_axis: tuple[float, float, float] | None = None
+    load_cases: tuple[LoadCase, ...] = ()
+    limits: Limits | None = None
 
     def error(self, relative: tuple, message: str) -> str:
         """A message for the field `relative` to the block, with its path and line."""
         return self.locate((*self.where, *relative), message)
+
+    def direction_errors(
+        self, keys: Iterable[str], also: tuple[str, ...] = (), within: tuple = ()
+    ) -> list[str]:
+        """Errors for the keys of a per-mode mapping (at `within`, relative to the block) that
+        name no tracked direction, nor one of `also` (such as `default`)."""
+        allowed = ", ".join((*self.tracked, *also))
+        errors = []
+        for key in keys:
+            if key in self.tracked or key in also:
+                continue
+            if key in DIRECTIONS:
+                reason = (
+                    f"'{self.powertrain}' is not free in '{key}' in variant '{self.variant}', "
+                    "so no mode of that direction is tracked"
+                )
+            else:
+                reason = f"unknown direction '{key}'"
+            errors.append(self.error((*within, key), f"{reason} (allowed: {allowed})"))
+        return errors
 
 
 @dataclass(frozen=True)
@@ -75,6 +115,12 @@ class Setup:
     start_order: tuple[int, ...]  # tracked slots in ascending frequency at the start design
     initial: DesignAnalysis  # the numeric analysis of the initial design
     scaled: bool = True  # False: the NLP in physical units (to measure what scaling buys)
+    start: DesignAnalysis | None = None  # the analysis of the start design, if not the initial
+
+    @property
+    def at_start(self) -> DesignAnalysis:
+        """The numeric analysis of the design the solve starts from."""
+        return self.initial if self.start is None else self.start
 
     @property
     def dof_scale(self) -> np.ndarray:
@@ -109,6 +155,9 @@ class SymbolicModel:
     mass: Symbolic
     stiffness: Symbolic
     damping: Symbolic
+    static_stiffness: Symbolic  # K_s, for static criteria (the modes use the dynamic K)
+    local_maps: Symbolic  # (3E, n): each element's local deflection T A, three rows each
+    static_local: Symbolic  # (3E,): each element's static stiffness along u, v, w
     frequencies: Symbolic  # (m,) Hz, one per tracked direction
     shapes: Symbolic  # (n, m) mass-normalized mode shapes
     energy: Symbolic  # (m,) each tracked mode's energy fraction in its tracked DOF
@@ -117,6 +166,34 @@ class SymbolicModel:
     dof_scale: Symbolic  # (n,) S = diag(M0)^(-1/2): phi = S psi scales shapes to order 1
     residual_scale: Symbolic  # (2 pi f_ref)^2, which divides dynamic residuals
     variable: Callable[[str, int, int], Symbolic] = ca.SX.sym  # new symbols of the right kind
+    other_frequencies: Symbolic = None  # (e,) Hz: the others' modes (`tracking.others`)
+    # f (Hz) -> (K'(f), K''(f)), and f -> every element's `SymbolicElement`: where elements
+    # depend on frequency, and for the element forces (None where a transcription has none).
+    dynamic_stiffness: Callable[[Symbolic], tuple[Symbolic, Symbolic]] | None = None
+    element_terms: Callable[[Symbolic], tuple[SymbolicElement, ...]] | None = None
+
+    def complex_stiffness(self, frequency_hz: Symbolic) -> tuple[Symbolic, Symbolic]:
+        """K'(f) and K''(f) (K and D where no element depends on frequency)."""
+        if self.dynamic_stiffness is None:
+            return self.stiffness, self.damping
+        return self.dynamic_stiffness(frequency_hz)
+
+    def elements(self, frequency_hz: Symbolic) -> tuple[SymbolicElement, ...]:
+        if self.element_terms is None:
+            raise NotImplementedError("this transcription offers no element terms")
+        return self.element_terms(frequency_hz)
+
+
+@dataclass(frozen=True)
+class SymbolicElement:
+    """One element at a frequency: its point as part of its first and of its second body
+    (3 x n maps from the free DOFs) and its complex stiffness K'_i + i K''_i in vehicle axes."""
+
+    name: str
+    first: Symbolic
+    second: Symbolic
+    real: Symbolic
+    imag: Symbolic
 
 
 class Data:
@@ -139,6 +216,7 @@ class Block:
     name: str
     expression: Symbolic
     labels: tuple[str, ...]
+    unit: str = ""  # of the entries and their bounds, as the reports show them
 
     def __post_init__(self) -> None:
         if self.expression.numel() != len(self.labels):
@@ -191,6 +269,31 @@ class Check:
         }
 
 
+@dataclass(frozen=True)
+class BatchCheck:
+    """A criterion evaluated at every design of a batch: `Check`'s numbers as (N,) arrays.
+
+    For an objective, `value` is its value and `violation` is zero. For a constraint, `value`
+    is the smallest margin of each design and `violation` how far it is violated (0 where it
+    holds). Row s equals `check` at design s, to rounding.
+    """
+
+    key: str
+    section: Section
+    value: np.ndarray
+    violation: np.ndarray
+
+    @classmethod
+    def of_margins(cls, criterion: Criterion, margins: np.ndarray) -> BatchCheck:
+        """A constraint's batch check from its (N, k) margins (negative where violated)."""
+        smallest = np.min(margins, axis=1)
+        return cls(criterion.key, criterion.section, smallest, np.maximum(0.0, -smallest))
+
+    def holds(self, tolerance: float = 0.0) -> np.ndarray:
+        """(N,) bool: the designs at which the criterion holds (always, for an objective)."""
+        return self.violation <= tolerance
+
+
 class Criterion(ABC):
     """One design criterion. Subclasses are frozen dataclasses of their settings, in SI."""
 
@@ -225,6 +328,19 @@ class Criterion(ABC):
     @abstractmethod
     def check(self, analysis: DesignAnalysis, setup: Setup) -> Check:
         """The criterion at a numerically analysed design."""
+
+    def tracked_modes(self) -> tuple[str, ...]:
+        """Modes of bodies other than the powertrain that this criterion needs tracked, by
+        DOF label ("wheel_fl.z"): the transcription adds an eigenpair for each, which only
+        the criteria that ask read (`SymbolicModel.other_frequencies`)."""
+        return ()
+
+    def batch_check(self, batch: TrackedBatch, setup: Setup) -> BatchCheck | None:
+        """`check` at every design of `batch` at once, vectorized, under the same `setup`
+        (so the same mode order, bounds and settings): row s is `check` at design s. None
+        where the criterion has no batch form; the global search then leaves it out of its
+        screening, and a Monte Carlo pass rate must analyse design by design."""
+        return None
 
     def explain_infeasible(self, settings: Optimization, modes: int) -> str | None:
         """Why the criteria in force may admit no design, if this criterion can tell."""

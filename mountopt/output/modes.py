@@ -11,17 +11,27 @@ from ..problem import Problem
 from ..studies.compare import VariantModes, compare_mode_shapes
 from ..units import to_mm, to_n_per_mm
 from . import plots
+from .elements import resolved_document, resolved_lines
 from .files import csv_text, to_json, write_atomic
 from .tables import markdown_table, optional, text_table
 
 # --- modes ----------------------------------------------------------------------------------
 
 
-def modes_document(system: System, result: ModalResult) -> dict:
+FRAME_NOTES = {
+    "tra": "the TRA frame: the vehicle axis nearest the crank axis turned onto the TRA",
+    "principal": "the principal axes of its inertia, each named after the nearest vehicle axis",
+}
+
+
+def modes_document(system: System, result: ModalResult, frame: str = "vehicle") -> dict:
+    stiffness = {} if not system.frequency_dependent else {"stiffness": result.stiffness.to_json()}
     return {
         "problem": system.problem.name,
         "variant": system.variant.name,
         "dof": system.size,
+        "frame": frame,
+        **stiffness,
         "modes": [
             {
                 "index": mode.index + 1,
@@ -37,14 +47,19 @@ def modes_document(system: System, result: ModalResult) -> dict:
     }
 
 
-def format_modes(system: System, result: ModalResult) -> str:
+def format_modes(system: System, result: ModalResult, frame: str = "vehicle") -> str:
     """Frequency, label, decoupling rate and the energy row (%) of every mode; the dominant
     DOF too where the assignment rule labels a mode otherwise."""
     modes = result.modes(system.problem.powertrain)
     differs = any(m.dominant != m.label for m in modes)
     header = ["mode", "f (Hz)", "label", "rate %"] + (["dominant"] if differs else [])
     labels = system.dof_labels
-    header += ["|"] + [label.split(".")[1] for label in labels]
+    bodies = [label.split(".")[0] for label in labels]
+    alone = {body for body in bodies if bodies.count(body) == 1}  # one free DOF: no group title
+    header += ["|"] + [
+        label if b in alone else label.split(".")[1]
+        for label, b in zip(labels, bodies, strict=True)
+    ]
     rows = []
     for mode in modes:
         row = [str(mode.index + 1), f"{mode.frequency_hz:.4f}", mode.label]
@@ -55,15 +70,21 @@ def format_modes(system: System, result: ModalResult) -> str:
         rows.append([*row, "|", *(f"{100 * e:.1f}" for e in mode.energy.values())])
     lead = len(header) - len(labels)
     groups = [("", lead)] + [
-        (body, len(list(members))) for body, members in groupby(b.split(".")[0] for b in labels)
+        ("" if body in alone else body, len(list(members))) for body, members in groupby(bodies)
     ]
     lines = [
         system.problem.name,
         f"variant {system.variant.name}: {system.size} DOF. Kinetic energy distribution (%) "
         "of each mode over the free DOFs:",
+        *([f"modes: {result.stiffness.describe()}"] if system.frequency_dependent else []),
         "",
         text_table(header, rows, groups),
     ]
+    if frame in FRAME_NOTES:
+        lines += [
+            "",
+            f"rx, ry, rz of '{system.problem.powertrain}' are about {FRAME_NOTES[frame]}.",
+        ]
     if differs:
         lines += [
             "",
@@ -295,11 +316,37 @@ def check_document(problem: Problem, systems: list[System], warnings: list[str])
         "variants": [
             {"name": s.variant.name, "dof": s.size, "free": list(s.dof_labels)} for s in systems
         ],
+        "crank_axis": None if problem.crank_axis is None else list(problem.crank_axis),
+        "stiffness_ratio": problem.stiffness_ratio,
+        "load_cases": [c.name for c in problem.load_cases],
+        "limited_mounts": _limited_mounts(problem),
         "warnings": warnings,
+        "resolved": resolved_document(problem),
     }
 
 
-def format_check(problem: Problem, systems: list[System], warnings: list[str]) -> str:
+def _frequency_dependence(mount) -> str:
+    parts = []
+    if mount.dynamic is not None:
+        table = mount.dynamic.frequencies_hz
+        parts.append(f"table of {len(table)} points, {table[0]:g}-{table[-1]:g} Hz")
+    if mount.hydraulic is not None:
+        parts.append(f"hydraulic along {'uvw'[mount.hydraulic.axis]}")
+    return f", {'; '.join(parts)}" if parts else ""
+
+
+def _limited_mounts(problem: Problem) -> list[str]:
+    limits = problem.limits
+    return [
+        m.name
+        for i, m in enumerate(problem.mounts)
+        if (limits.deflection and limits.deflection[i]) or (limits.force and limits.force[i])
+    ]
+
+
+def format_check(
+    problem: Problem, systems: list[System], warnings: list[str], verbose: bool = False
+) -> str:
     lines = [
         f"{problem.source}: valid",
         f"  name:       {problem.name}",
@@ -309,12 +356,25 @@ def format_check(problem: Problem, systems: list[System], warnings: list[str]) -
     for body in problem.bodies:
         cg = ", ".join(f"{to_mm(c):g}" for c in body.cg)
         lines.append(f"    {body.name:<12} {body.mass:g} kg, CG ({cg}) mm")
-    lines.append(f"  mounts:     {len(problem.mounts)}")
+    lines.append(f"  mounts:     {len(problem.elements)}")
     for mount in problem.mounts:
         k = ", ".join(f"{to_n_per_mm(s):g}" for s in mount.stiffness)
-        lines.append(f"    {mount.name:<12} {' - '.join(mount.connects):<16} k = ({k}) N/mm")
+        line = f"    {mount.name:<12} {' - '.join(mount.connects):<16} k = ({k}) N/mm"
+        lines.append(line + _frequency_dependence(mount))
+    for rod in problem.rods:
+        k = f"{to_n_per_mm(rod.axial_stiffness):g}"
+        lines.append(f"    {rod.name:<12} {' - '.join(rod.connects):<16} torque rod, k = {k} N/mm")
     lines.append("  variants:")
     for system in systems:
         lines.append(f"    {system.variant.name:<12} {system.size} DOF")
+    if problem.crank_axis is not None:
+        lines.append(f"  crank axis: {', '.join(f'{a:g}' for a in problem.crank_axis)}")
+    if problem.load_cases:
+        lines.append(f"  load cases: {', '.join(c.name for c in problem.load_cases)}")
+        lines.append(f"  static stiffness: stiffness / {problem.stiffness_ratio:g} by default")
+    if problem.limits:
+        lines.append(f"  limits on:  {', '.join(_limited_mounts(problem))}")
     lines.append(f"  warnings:   {len(warnings)}")
+    if verbose:
+        lines += resolved_lines(problem)
     return "\n".join(lines) + "\n"

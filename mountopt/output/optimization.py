@@ -7,18 +7,25 @@ values appear only where the problem file gives them.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..criteria import BodyResponse, Section
-from ..optimize import DesignReport, ParetoFront, Solution
+from ..active import ACTIVE_TOLERANCE, DESIGN
+from ..analysis.dynamic_modes import StiffnessAt
+from ..criteria import BodyResponse, Decoupling, Section
+from ..design import design_space
+from ..model import build_system
+from ..optimize import DesignReport, ParetoFront, SearchSummary, Solution
 from ..problem import Problem, Reference
 from ..schema import write_design_values
 from ..solvers import Status
 from . import plots
 from .files import csv_text, to_json, write_atomic
+from .modes import FRAME_NOTES
+from .statics import layout_panels
 from .tables import markdown_table, optional, text_table
 
 TIMINGS = "timings.json"  # wall-clock times: kept apart, so that a rerun changes no other file
@@ -39,6 +46,51 @@ def status_line(solution: Solution) -> str:
     return f"{solution.status.describe()} ({solution.return_status or solution.message})"
 
 
+def search_lines(search: SearchSummary | None) -> list[str]:
+    """What the search did and found, in words: never more than the best of its starts."""
+    if search is None or (search.starts == 1 and not search.screened):
+        return ["search: none: one local solve from the file's initial design"]
+    n = search.starts
+    lines = [
+        f"search: best of {n} local optima; reached by {search.best_hits} of {n} starts "
+        f"(stopped: {search.stop.describe(search.settings)})"
+    ]
+    failed = sum(r is None for r in search.results)
+    if failed:
+        lines[0] = lines[0].replace(
+            f"best of {n} local optima", f"best of {n - failed} local optima ({n} starts)"
+        )
+    spread = search.spread
+    if spread is not None:
+        best, median, worst = spread
+        lines.append(
+            f"  F1 at the starts' optima: best {best:.6f}, median {median:.6f}, worst "
+            f"{worst:.6f}; {search.distinct_optima} distinct"
+        )
+    lines.append(
+        f"  {search.screened} designs screened (Latin hypercube, seed {search.settings.seed}); "
+        "the best found, not proven the best: another start may find a better design"
+    )
+    return lines
+
+
+def basin_table(search: SearchSummary) -> tuple[list[str], list[list]]:
+    """Each distinct local optimum: F1, the NLP objective, its hits and its mode order."""
+    header = ["optimum", "F1", "objective", "hits", "first start", "mode order (ascending f)"]
+    rows = [
+        [
+            k + 1,
+            f"{optimum.decoupling:.6f}",
+            f"{optimum.objective:.6f}",
+            optimum.hits,
+            optimum.first_start,
+            " < ".join(optimum.order),
+        ]
+        for k, optimum in enumerate(search.optima)
+    ]
+    return header, rows
+
+
 def _mode_documents(report: DesignReport, powertrain: str) -> list[dict]:
     return [
         {
@@ -54,6 +106,39 @@ def _mode_documents(report: DesignReport, powertrain: str) -> list[dict]:
     ]
 
 
+def _modes_document(report: DesignReport, powertrain: str) -> dict[str, list[dict]]:
+    """The tracked modes; with `other_modes` where criteria track other bodies' modes."""
+    document = {"modes": _mode_documents(report, powertrain)}
+    if report.others:
+        document["other_modes"] = [
+            {
+                "index": mode.index + 1,
+                "frequency_hz": mode.frequency_hz,
+                "mode": mode.direction,
+                "decoupling": mode.decoupling,
+                "dominant": mode.dominant,
+            }
+            for mode in report.others
+        ]
+    return document
+
+
+def other_modes_table(solution: Solution) -> tuple[list[str], list[list]]:
+    """Other bodies' modes that criteria track (clear_of), before and after."""
+    header = ["mode", "f before (Hz)", "f after (Hz)", "rate before %", "rate after %"]
+    rows = [
+        [
+            initial.direction,
+            f"{initial.frequency_hz:.4f}",
+            f"{optimal.frequency_hz:.4f}",
+            f"{100 * initial.decoupling:.2f}",
+            f"{100 * optimal.decoupling:.2f}",
+        ]
+        for initial, optimal in zip(solution.initial.others, solution.optimal.others, strict=True)
+    ]
+    return header, rows
+
+
 def _objectives(report: DesignReport) -> dict[str, float | None]:
     return {c.key: c.value for c in report.checks if c.section is Section.OBJECTIVE}
 
@@ -66,6 +151,7 @@ def solution_document(solution: Solution, timings: bool = True) -> dict[str, Any
         "verified": verified_what(solution),
         "solver": solution.solver,
         "transcription": solution.transcription,
+        **({"transcription_fallback": solution.fallback} if solution.fallback else {}),
         "iterations": solution.iterations,
         "objective": solution.objective,
         "objectives": _objectives(solution.optimal),
@@ -74,27 +160,37 @@ def solution_document(solution: Solution, timings: bool = True) -> dict[str, Any
             for initial, final in zip(solution.initial.checks, solution.optimal.checks, strict=True)
         },
         "design": solution.design,
-        "initial": {"modes": _mode_documents(solution.initial, solution.powertrain)},
-        "optimal": {"modes": _mode_documents(solution.optimal, solution.powertrain)},
+        "initial": _modes_document(solution.initial, solution.powertrain),
+        "optimal": _modes_document(solution.optimal, solution.powertrain),
         "max_violation": solution.max_violation,
+        "active_constraints": active_document(solution),
         "message": solution.message,
         "return_status": solution.return_status,
         "problem": solution.problem,
         "variant": solution.variant,
-        "starts": solution.starts,
+        "search": None if solution.search is None else solution.search.to_json(),
         "units": {
             "design": "file units (mm, N/mm)",
             "body_response": "mm",
-            "max_violation": "Hz (band, separation) or fraction of range (design bounds)",
+            "max_violation": "each constraint's unit (Hz; a rate or ratio: 1) or fraction of "
+            "range (design bounds)",
         },
     }
+    if solution.optimal.stiffness.method is not StiffnessAt.CONSTANT:
+        document["stiffness"] = {
+            "initial": solution.initial.stiffness.to_json(),
+            "optimal": solution.optimal.stiffness.to_json(),
+        }
     if timings:
         document.update(timings_document(solution))
     return document
 
 
 def timings_document(solution: Solution) -> dict[str, float]:
-    return {"wall_s": solution.wall_s, "build_s": solution.build_s}
+    times = {"wall_s": solution.wall_s, "build_s": solution.build_s}
+    if solution.search is not None:
+        times |= {"screen_s": solution.search.screen_s, "search_s": solution.search.elapsed_s}
+    return times
 
 
 def _reference_columns(reference: Reference | None) -> bool:
@@ -164,15 +260,82 @@ def criteria_table(solution: Solution) -> tuple[list[str], list[list]]:
     return header, rows
 
 
-def _summary(solution: Solution) -> list[str]:
-    f1 = next(c for c in solution.optimal.checks if c.key == "decoupling")
-    lines = [f"{f1.label}: {solution.initial.decoupling:.6f} -> {solution.optimal.decoupling:.6f}"]
+def _summary(solution: Solution, frame: str = "vehicle") -> list[str]:
+    initial, f1 = (report.check(Decoupling.key) for report in (solution.initial, solution.optimal))
+    lines = [f"{f1.label}: {initial.value:.6f} -> {f1.value:.6f}"]
+    if frame in FRAME_NOTES:
+        lines.append(
+            f"decoupling rates with the {solution.powertrain}'s rotations about "
+            f"{FRAME_NOTES[frame]}"
+        )
     if solution.optimal.body_response_mm is not None:
         lines.append(
             f"F2, body CG displacement: {solution.initial.body_response_mm:.4g} -> "
             f"{solution.optimal.body_response_mm:.4g} mm"
         )
+    if solution.optimal.stiffness.method is not StiffnessAt.CONSTANT:
+        lines.append(f"modes: {solution.optimal.stiffness.describe()}")
     return lines
+
+
+def _frame(problem: Problem) -> str:
+    return problem.optimization.frame if problem.optimization else "vehicle"
+
+
+# --- the active constraints -----------------------------------------------------------------
+
+SENSITIVITY = (
+    "d objective / d bound: the solver's Lagrange multiplier, the first-order change of the "
+    "optimal objective (each weighted term over its value at the initial design) per unit the "
+    "bound moves; relaxing a bound by one unit lowers the objective by about its magnitude."
+)
+ACTIVE = (
+    f"Active: within {ACTIVE_TOLERANCE:g} of its bound (relative where the bound exceeds 1; "
+    "a design variable: of its range)."
+)
+
+
+def active_summary(solution: Solution) -> str:
+    design = sum(a.criterion == DESIGN for a in solution.active)
+    named = [a.name for a in solution.active if a.criterion != DESIGN]
+    return (
+        f"{len(solution.active)} active constraints at the optimum: "
+        f"{', '.join(named) or 'no criterion'}; {design} of "
+        f"{len(solution.design_values)} design variables on a bound"
+    )
+
+
+def active_table(solution: Solution) -> tuple[list[str], list[list]]:
+    header = ["active constraint", "side", "bound", "unit", "d objective / d bound"]
+    rows = [
+        [a.name, str(a.side), f"{a.bound:.6g}", a.unit or "-", f"{a.sensitivity:+.3g}"]
+        for a in solution.active
+    ]
+    return header, rows
+
+
+def _active_lines(solution: Solution) -> list[str]:
+    if solution.status is not Status.OPTIMAL:
+        return ["Active constraints: not shown, the solve is not a verified optimum."]
+    notes = textwrap.fill(f"{ACTIVE} {SENSITIVITY}", width=96)
+    return [active_summary(solution) + ":", text_table(*active_table(solution)), notes]
+
+
+def active_document(solution: Solution) -> dict[str, Any]:
+    return {
+        "tolerance": ACTIVE_TOLERANCE,
+        "meaning": f"{ACTIVE} sensitivity = {SENSITIVITY} multiplier: the solver's Lagrange "
+        "multiplier (casadi's sign: < 0 on a lower bound), per unit of the NLP row or variable "
+        "(design variables: normalized to [0, 1]).",
+        "constraints": [a.to_json() for a in solution.active],
+    }
+
+
+def fallback_lines(solution: Solution) -> list[str]:
+    """Where the default reduced transcription gave way to the full one, and why."""
+    if not solution.fallback:
+        return []
+    return [f"transcription: full, as the default reduced one cannot take {solution.fallback}"]
 
 
 def format_solution(solution: Solution, problem: Problem) -> str:
@@ -181,21 +344,27 @@ def format_solution(solution: Solution, problem: Problem) -> str:
     lines = [
         f"{problem.name}: optimization of variant {solution.variant}",
         f"status: {status_line(solution)}",
+        *search_lines(solution.search),
         f"verified: {verified_what(solution)}"
         if solution.status is Status.OPTIMAL
         else f"message: {solution.message}",
         f"solver: {solution.solver} ({solution.transcription} transcription), "
         f"{solution.iterations} iterations, "
         f"solve {solution.wall_s:.3f} s, set-up {solution.build_s:.3f} s{starts}",
-        *_summary(solution),
+        *fallback_lines(solution),
+        *_summary(solution, _frame(problem)),
         f"max constraint violation: {solution.max_violation:.2e}",
         "",
         text_table(*criteria_table(solution)),
+        "",
+        *_active_lines(solution),
         "",
         f"Tracked {solution.powertrain} modes before and after"
         + (" (ref: the file's reference values):" if _reference_columns(reference) else ":"),
         text_table(*mode_table(solution, reference)),
     ]
+    if solution.optimal.others:
+        lines += ["", "Other tracked modes:", text_table(*other_modes_table(solution))]
     return "\n".join(lines) + "\n"
 
 
@@ -229,10 +398,12 @@ def solution_markdown(solution: Solution, problem: Problem) -> str:
         f"- Verified by: {verified_what(solution)}."
         if solution.status is Status.OPTIMAL
         else "- NOT a verified optimum.",
-        f"- Solver: `{solution.solver}`, {solution.iterations} iterations, "
-        f"{solution.starts} start(s).",
+        f"- Solver: `{solution.solver}` ({solution.transcription} transcription), "
+        f"{solution.iterations} iterations (the best start's).",
+        *(f"- {line}." for line in fallback_lines(solution)),
+        *(f"- {line.strip()}." for line in search_lines(solution.search)),
         f"- Variant `{solution.variant}`; the {modes} `{solution.powertrain}` modes are tracked.",
-        *(f"- {line}." for line in _summary(solution)),
+        *(f"- {line}." for line in _summary(solution, _frame(problem))),
         f"- NLP objective (weighted, normalized): {objective}.",
         f"- Max constraint violation, re-checked by the numeric analysis: "
         f"{solution.max_violation:.2e}.",
@@ -243,12 +414,37 @@ def solution_markdown(solution: Solution, problem: Problem) -> str:
         "",
         markdown_table(*criteria_table(solution)),
         "",
-        "## Tracked modes",
+        "## Active constraints",
         "",
     ]
+    if solution.status is Status.OPTIMAL:
+        lines += [
+            active_summary(solution) + ".",
+            "",
+            markdown_table(*active_table(solution)),
+            "",
+            f"{ACTIVE} {SENSITIVITY}",
+        ]
+    else:
+        lines.append("Not shown: the solve is not a verified optimum.")
+    lines += ["", "## Tracked modes", ""]
     if _reference_columns(reference):
         lines += ["The `ref` columns are the problem file's reference values.", ""]
-    lines += [markdown_table(*mode_table(solution, reference)), "", "## Design", ""]
+    lines += [markdown_table(*mode_table(solution, reference)), ""]
+    if solution.optimal.others:
+        lines += ["## Other tracked modes", "", markdown_table(*other_modes_table(solution)), ""]
+    if solution.search is not None and solution.search.optima:
+        lines += [
+            "## Local optima of the search",
+            "",
+            "Each distinct verified local optimum that the starts reached (objectives within "
+            f"{solution.search.settings.tolerance:g} relative are one), with the mode order "
+            "its separation pairs followed.",
+            "",
+            markdown_table(*basin_table(solution.search)),
+            "",
+        ]
+    lines += ["## Design", ""]
     lines.append(
         markdown_table(["variable", "initial", "optimum", "bounds"], design_rows(solution, problem))
     )
@@ -280,21 +476,42 @@ def write_solution(solution: Solution, problem: Problem, out: Path) -> list[Path
     )
     source_text = Path(problem.source).read_text(encoding="utf-8")
     directions = [m.direction for m in solution.initial.modes]
-    return [
+    designs = {
+        "initial": design_parameters(problem, solution, initial=True),
+        f"{solution.status.describe()}": design_parameters(problem, solution, initial=False),
+    }
+    written = [
         write_atomic(out / "solution.json", to_json(solution_document(solution, timings=False))),
         write_atomic(out / TIMINGS, to_json(timings_document(solution))),
         write_atomic(out / "report.md", solution_markdown(solution, problem)),
-        plots.decoupling_chart(
-            f"{problem.name}\nvariant {solution.variant}: decoupling rates of the "
-            f"{solution.powertrain} modes ({solution.status.describe()})",
-            directions,
-            _decoupling_series(solution, reference),
-            out / "decoupling.png",
-        ),
         write_atomic(
             out / "optimized.yaml", write_design_values(source_text, solution.design, header)
         ),
     ]
+    decoupling = (
+        f"{problem.name}\nvariant {solution.variant}: decoupling rates of the "
+        f"{solution.powertrain} modes ({solution.status.describe()})",
+        directions,
+        _decoupling_series(solution, reference),
+        out / "decoupling.png",
+    )
+    layout = (
+        f"{problem.name}: layout of variant {solution.variant} (the initial design faded)",
+        layout_panels(problem, solution.variant, designs),
+        out / "solution_layout.png",
+    )
+    return written + plots.draw_all(
+        [(plots.decoupling_chart, decoupling), (plots.layout_chart, layout)]
+    )
+
+
+def design_parameters(problem: Problem, solution: Solution, initial: bool) -> np.ndarray:
+    """The model's parameter vector at the initial or the solution's design (SI)."""
+    system = build_system(problem, solution.variant)
+    variables = problem.optimization.variables if problem.optimization else ()
+    space = design_space(variables, system.parameters)
+    values = space.initial if initial else solution.design_values
+    return space.parameters_of(values, system.parameters.nominal)
 
 
 # --- the Pareto front -------------------------------------------------------------------------

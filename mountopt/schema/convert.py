@@ -7,11 +7,11 @@ through the document, its line.
 from __future__ import annotations
 
 import re
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .. import solvers
+from .. import limits, solvers
 from ..criteria import REGISTRY
 from ..criteria.base import Conversion
 from ..errors import InputError
@@ -19,41 +19,34 @@ from ..io.yaml import Document
 from ..problem import (
     DIRECTIONS,
     GROUND,
-    INERTIA_KEYS,
     Body,
     DesignVariable,
     Excitation,
-    Load,
+    Limits,
+    LoadCase,
     Mount,
     Optimization,
+    PointLoad,
     Problem,
     Reference,
+    Rod,
+    RotationDesign,
+    SearchSettings,
     SolverSettings,
     Variant,
 )
-from ..units import FILE_UNITS, MM, N_PER_MM
+from ..units import FILE_UNITS, MM, N_PER_MM, STANDARD_GRAVITY
+from . import forms
+from .dynamics import hydraulic_warning, mount_dynamics
+from .excitations import excitations as excitation_blocks
 from .messages import located
-from .models import OptimizationIn, OrientationIn, ProblemIn, VariableIn
-
-ORTHONORMAL_TOLERANCE = 0.02  # on |T T' - I|; allows angles rounded to about a degree
+from .models import MountIn, OptimizationIn, ProblemIn, RodIn, VariableIn
 
 Problems = list[tuple[tuple, str]]
 
 
-def _rotation_from_angles(orientation: OrientationIn) -> tuple[np.ndarray, str | None]:
-    """Rows of direction cosines (Eq. 3), projected onto the nearest rotation."""
-    raw = np.cos(np.radians(np.array([orientation.u, orientation.v, orientation.w])))
-    deviation = np.abs(raw @ raw.T - np.eye(3)).max()
-    if deviation > ORTHONORMAL_TOLERANCE:
-        return raw, (
-            f"the axes u, v, w are not orthonormal (|T T' - I| = {deviation:.3f} > "
-            f"{ORTHONORMAL_TOLERANCE}); each row holds the angles between one local axis "
-            "and X, Y, Z"
-        )
-    if np.linalg.det(raw) < 0:
-        return raw, "the axes u, v, w form a left-handed frame; w must be u x v"
-    left, _, right = np.linalg.svd(raw)
-    return left @ right, None
+def _within(prefix: tuple, problems: Problems) -> Problems:
+    return [((*prefix, *location), message) for location, message in problems]
 
 
 def _check_names(document: ProblemIn) -> Problems:
@@ -86,8 +79,11 @@ def _check_names(document: ProblemIn) -> Problems:
                     f"an element must join two different bodies, got '{mount.connects[0]}' twice",
                 )
             )
-    if document.powertrain is not None and document.powertrain not in bodies:
-        errors.append((("powertrain",), f"unknown body '{document.powertrain}'"))
+    if document.powertrain is not None and document.powertrain.body not in bodies:
+        where = (
+            ("powertrain",) if document.powertrain.crank_axis is None else ("powertrain", "body")
+        )
+        errors.append((where, f"unknown body '{document.powertrain.body}'"))
     for name, variant in (document.variants or {}).items():
         for body, dofs in variant.free.items():
             if body not in bodies:
@@ -108,55 +104,195 @@ def _check_names(document: ProblemIn) -> Problems:
     return errors
 
 
-def _inertia_warning(body: Body) -> str | None:
-    principal = np.linalg.eigvalsh(body.inertia_tensor())
-    if principal[0] <= 0:
-        return None  # an error, reported by _check_physics
-    if principal[0] + principal[1] < principal[2] * (1 - 1e-9):
+def _bodies(document: ProblemIn) -> tuple[list[Body], Problems, list[str]]:
+    """The bodies, the errors, and the warnings about physically odd inertias."""
+    bodies, errors, warnings = [], [], []
+    for name, body in document.bodies.items():
+        where = ("bodies", name, "inertia")
+        inertia, form, problems = forms.inertia_of(body.inertia)
+        if inertia is None:
+            errors += _within(where, problems)
+            continue
+        error, warning = forms.inertia_findings(inertia, form)
+        error = error or _inertia_condition(Body(name, body.mass, (0.0,) * 3, inertia))
+        if error:
+            errors.append((where, error))
+        if warning:
+            warnings.append(f"bodies.{name}.inertia: {warning}")
+        bodies.append(Body(name, body.mass, tuple(c * MM for c in body.cg), inertia))
+    return bodies, errors, warnings
+
+
+def _inertia_condition(body: Body) -> str | None:
+    """Why a positive definite inertia tensor still cannot be factored reliably, or None. The
+    condition is that of the diagonally scaled tensor, which the moments' magnitudes do not
+    affect: only products of inertia that make the tensor nearly singular."""
+    tensor = body.inertia_tensor()
+    scale = 1 / np.sqrt(np.abs(np.diag(tensor)))
+    eigenvalues = np.linalg.eigvalsh(tensor * np.outer(scale, scale))
+    if eigenvalues[0] <= 0:
+        return None  # not positive definite: inertia_findings says so
+    condition = eigenvalues[-1] / eigenvalues[0]
+    if condition > limits.MAX_INERTIA_CONDITION:
         return (
-            f"bodies.{body.name}.inertia: the principal moments {np.round(principal, 4).tolist()} "
-            "break the triangle inequality (I1 + I2 >= I3), so no real rigid body has this "
-            "tensor; it is used as given"
+            f"the tensor is nearly singular (condition {condition:.3g} after scaling, above "
+            f"{limits.MAX_INERTIA_CONDITION:g}); check the products of inertia (they enter "
+            "with a minus sign, Eq. 13)"
         )
     return None
 
 
-def _bodies(document: ProblemIn) -> tuple[list[Body], Problems]:
-    bodies, errors = [], []
-    for name, body in document.bodies.items():
-        inertia = tuple(getattr(body.inertia, key) for key in INERTIA_KEYS)
-        converted = Body(name, body.mass, tuple(c * MM for c in body.cg), inertia)
-        if np.linalg.eigvalsh(converted.inertia_tensor())[0] <= 0:
-            errors.append(
-                (
-                    ("bodies", name, "inertia"),
-                    "the tensor is not positive definite; check the products of inertia (they "
-                    "enter with a minus sign, Eq. 13)",
-                )
-            )
-        bodies.append(converted)
-    return bodies, errors
-
-
-def _mounts(document: ProblemIn) -> tuple[list[Mount], Problems]:
-    mounts, errors = [], []
-    for index, mount in enumerate(document.mounts):
-        rotation = np.eye(3)
-        if mount.orientation is not None:
-            rotation, problem = _rotation_from_angles(mount.orientation)
-            if problem:
-                errors.append((("mounts", index, "orientation"), problem))
-        mounts.append(
-            Mount(
-                name=mount.name,
-                connects=mount.connects,
-                position=tuple(c * MM for c in mount.position),
-                stiffness=tuple(k * N_PER_MM for k in mount.stiffness),
-                rotation=tuple(tuple(float(c) for c in row) for row in rotation),
-                loss_factor=mount.loss_factor,
-            )
+def _mount(index: int, mount: MountIn) -> tuple[Mount | None, Problems]:
+    where = ("mounts", index)
+    rotation, problems = forms.rotation_of(mount.orientation)
+    errors = _within((*where, "orientation"), problems)
+    attachment, problems = forms.attachment_of(mount.attachment_stiffness)
+    errors += _within((*where, "attachment_stiffness"), problems)
+    dynamics, problems = mount_dynamics(index, mount)
+    errors += problems
+    if dynamics is None:
+        return None, errors
+    static = mount.static_stiffness
+    if static is not None and any(
+        s > 0 and k == 0 for s, k in zip(static, dynamics.stiffness, strict=True)
+    ):
+        errors.append(
+            ((*where, "static_stiffness"), f"{list(static)} is above 0 where the stiffness is 0")
         )
-    return mounts, errors
+    converted = Mount(
+        name=mount.name,
+        connects=mount.connects,
+        position=tuple(c * MM for c in mount.position),
+        stiffness=dynamics.stiffness,
+        rotation=tuple(tuple(float(c) for c in row) for row in rotation),
+        loss_factor=dynamics.loss_factor,
+        rotational_stiffness=mount.rotational_stiffness,
+        attachment_stiffness=attachment,
+        dynamic=dynamics.table,
+        hydraulic=dynamics.hydraulic,
+        static_stiffness=None if static is None else tuple(k * N_PER_MM for k in static),
+    )
+    return converted, errors
+
+
+def _mounts(document: ProblemIn) -> tuple[list[Mount], list[Rod], Problems]:
+    """The mounts and the torque rods (mount entries with a `rod` key)."""
+    mounts, rods, errors = [], [], []
+    for index, entry in enumerate(document.mounts):
+        if isinstance(entry, RodIn):
+            rod, problems = forms.rod_of(entry)
+            rods += [rod] if rod else []
+            errors += _within(("mounts", index), problems)
+        else:
+            mount, problems = _mount(index, entry)
+            mounts += [mount] if mount else []
+            errors += problems
+    return mounts, rods, errors
+
+
+def _powertrain(parsed: ProblemIn, bodies: list[Body]) -> str:
+    return parsed.powertrain.body if parsed.powertrain else bodies[0].name
+
+
+def _crank_axis(parsed: ProblemIn) -> tuple[tuple[float, float, float] | None, Problems]:
+    axis = parsed.powertrain.crank_axis if parsed.powertrain else None
+    if axis is None:
+        return None, []
+    length = float(np.linalg.norm(axis))
+    if length == 0:
+        return None, [(("powertrain", "crank_axis"), "must not be the zero vector")]
+    return tuple(float(a) / length for a in axis), []
+
+
+def _load_cases(
+    parsed: ProblemIn,
+    bodies: list[Body],
+    crank: tuple[float, float, float] | None,
+) -> tuple[tuple[LoadCase, ...], Problems]:
+    """The load cases in SI: gravity in m/s^2, torques as moments, `at` in m (default: CG)."""
+    by_name = {b.name: b for b in bodies}
+    powertrain = _powertrain(parsed, bodies)
+    cases, errors = [], []
+    for name, case in parsed.load_cases.items():
+        where = ("load_cases", name)
+        if case.gravity is None and case.torque is None and not case.loads:
+            errors.append((where, "a load case needs `gravity`, `torque` or `loads`"))
+        loads = []
+        for body, load in case.loads.items():
+            if body not in by_name:
+                errors.append(((*where, "loads", body), f"unknown body '{body}'"))
+                continue
+            at = by_name[body].cg if load.at is None else tuple(c * MM for c in load.at)
+            loads.append(PointLoad(body, load.force, load.moment, at))
+        torque = case.torque
+        if torque is not None:
+            body = torque.body or powertrain
+            axis = crank if torque.axis == "crank" else torque.axis
+            length = 0.0 if axis is None else float(np.linalg.norm(axis))
+            if body not in by_name:
+                errors.append(((*where, "torque", "body"), f"unknown body '{body}'"))
+            elif torque.axis == "crank" and axis is None:
+                errors.append(
+                    (
+                        (*where, "torque", "axis"),
+                        "about the crank axis needs powertrain.crank_axis: write `powertrain: "
+                        f"{{body: {powertrain}, crank_axis: [x, y, z]}}` or give `axis: [x, y, z]`",
+                    )
+                )
+            elif length == 0:
+                errors.append(((*where, "torque", "axis"), "must not be the zero vector"))
+            else:
+                moment = tuple(torque.moment * a / length for a in axis)
+                loads.append(PointLoad(body, (0.0, 0.0, 0.0), moment, by_name[body].cg))
+        gravity = tuple(g * STANDARD_GRAVITY for g in (case.gravity or (0.0, 0.0, 0.0)))
+        cases.append(LoadCase(name, gravity, tuple(loads)))
+    return tuple(cases), errors
+
+
+DEFAULT_LIMIT = "default"
+
+
+def _limits(parsed: ProblemIn, mounts: list[Mount]) -> tuple[Limits, Problems]:
+    """Per element in file order: its own limit, else `default`, else none (SI)."""
+    if parsed.limits is None:
+        return Limits(), []
+    names = [m.name for m in mounts]
+    errors: Problems = []
+
+    def resolve(limit: str, given: dict, scale: float) -> tuple:
+        for key in given:
+            if key != DEFAULT_LIMIT and key not in names:
+                message = f"unknown mount '{key}' (known: {', '.join(names)}; or 'default')"
+                errors.append((("limits", limit, key), message))
+        default = given.get(DEFAULT_LIMIT)
+        chosen = [given.get(name, default) for name in names]
+        return tuple(None if c is None else tuple(v * scale for v in c) for c in chosen)
+
+    limits = Limits(
+        deflection=resolve("deflection_mm", parsed.limits.deflection_mm, MM),
+        force=resolve("force_n", parsed.limits.force_n, 1.0),
+    )
+    return limits, errors
+
+
+def _static_warnings(parsed: ProblemIn) -> list[str]:
+    warnings = []
+    ratio = parsed.stiffness_ratio.dynamic_to_static
+    if ratio < 1:
+        warnings.append(
+            f"stiffness_ratio.dynamic_to_static: {ratio:g} < 1 makes the static stiffness "
+            "larger than the dynamic one; rubber mounts have 1.2-1.4"
+        )
+    for index, mount in enumerate(parsed.mounts):
+        if isinstance(mount, RodIn):
+            continue
+        static = mount.static_stiffness
+        if static is not None and any(s > k for s, k in zip(static, mount.stiffness, strict=True)):
+            warnings.append(
+                f"mounts[{index}].static_stiffness: {list(static)} exceeds the (dynamic) "
+                f"stiffness {list(mount.stiffness)} on some axis; rubber is stiffer dynamically"
+            )
+    return warnings
 
 
 def _variants(document: ProblemIn) -> list[Variant]:
@@ -187,10 +323,36 @@ def _references(document: ProblemIn) -> dict[str, Reference]:
     }
 
 
-DESIGN_PATH = re.compile(
-    r"^mounts\.(?P<mount>[^.]+)\.(?P<field>position|stiffness|loss_factor)(?:\.(?P<part>[^.]+))?$"
+DESIGN_FIELDS = (
+    "position",
+    "stiffness",
+    "loss_factor",
+    "rotational_stiffness",
+    "attachment_stiffness",
+    "orientation.euler_deg",
 )
-DESIGN_COMPONENTS = {"position": ("x", "y", "z"), "stiffness": ("u", "v", "w"), "loss_factor": ()}
+DESIGN_PATH = re.compile(
+    r"^mounts\.(?P<mount>[^.]+)\.(?P<field>"
+    + "|".join(re.escape(f) for f in DESIGN_FIELDS)
+    + r")(?:\.(?P<part>[^.]+))?$"
+)
+DESIGN_COMPONENTS = {
+    "position": ("x", "y", "z"),
+    "stiffness": ("u", "v", "w"),
+    "loss_factor": (),
+    "rotational_stiffness": ("u", "v", "w"),
+    "attachment_stiffness": ("u", "v", "w"),
+    "orientation.euler_deg": ("x", "y", "z"),
+}
+# A design variable's bounds lie in its field's own domain: what the file may hold there.
+DESIGN_DOMAINS = {
+    "position": limits.COORDINATE,
+    "stiffness": limits.STIFFNESS,
+    "loss_factor": limits.LOSS_FACTOR,
+    "rotational_stiffness": limits.ROTATIONAL_STIFFNESS,
+    "attachment_stiffness": limits.STIFFNESS,
+    "orientation.euler_deg": limits.ANGLE,
+}
 
 
 def _as_tuple(value: float | list[float] | None, count: int, what: str) -> tuple[float, ...]:
@@ -206,8 +368,33 @@ def _as_tuple(value: float | list[float] | None, count: int, what: str) -> tuple
     return (float(value),)
 
 
+def _nominal(mount: Mount, field_name: str, parsed: MountIn) -> tuple[tuple, str | None]:
+    """A design field's nominal SI values (one per component), or why the mount has none."""
+    if field_name == "orientation.euler_deg":
+        _, angles = forms.euler_of(parsed.orientation, np.array(mount.rotation))
+        return tuple(np.radians(angles)), None
+    if field_name == "loss_factor":
+        if mount.dynamic is not None:
+            return (), f"mount '{mount.name}' takes its loss factor from its `dynamic` table"
+        return (mount.loss_factor,), None
+    values = getattr(mount, field_name)
+    if values is None:
+        return (), f"mount '{mount.name}' has no {field_name} to design; give one in the mount"
+    return tuple(values), None
+
+
+def _rotation_design(mount: Mount, parsed: MountIn, chosen: tuple) -> RotationDesign:
+    sequence, angles = forms.euler_of(parsed.orientation, np.array(mount.rotation))
+    return RotationDesign(
+        mount=mount.name,
+        sequence=sequence,
+        nominal=tuple(float(a) for a in np.radians(angles)),
+        components=tuple(DESIGN_COMPONENTS["orientation.euler_deg"].index(c) for c in chosen),
+    )
+
+
 def _design_variable(
-    index: int, spec: VariableIn, mounts: dict[str, Mount]
+    index: int, spec: VariableIn, mounts: dict[str, tuple[Mount, MountIn]], rods: set[str]
 ) -> tuple[DesignVariable | None, Problems]:
     where = ("optimization", "variables", index)
     match = DESIGN_PATH.match(spec.path)
@@ -215,12 +402,15 @@ def _design_variable(
         return None, [
             (
                 (*where, "path"),
-                f"unknown path '{spec.path}'; a design path is mounts.<name>.position, "
-                "mounts.<name>.stiffness or mounts.<name>.loss_factor, optionally with one "
-                "component (.x/.y/.z or .u/.v/.w)",
+                f"unknown path '{spec.path}'; a design path is mounts.<name>.<field>, with "
+                f"<field> one of {', '.join(DESIGN_FIELDS)}, optionally with one component "
+                "(.x/.y/.z or .u/.v/.w)",
             )
         ]
     mount_name, field_name, part = match["mount"], match["field"], match["part"]
+    if mount_name in rods:
+        message = f"'{mount_name}' is a torque rod; rods are not design variables"
+        return None, [((*where, "path"), message)]
     if mount_name not in mounts:
         known = ", ".join(mounts)
         return None, [((*where, "path"), f"no mount '{mount_name}' (known: {known})")]
@@ -230,12 +420,11 @@ def _design_variable(
         return None, [
             ((*where, "path"), f"'{field_name}' has no component '{part}' (components: {allowed})")
         ]
-    mount = mounts[mount_name]
-    current = {
-        "position": dict(zip(components, mount.position, strict=False)),
-        "stiffness": dict(zip(components, mount.stiffness, strict=False)),
-        "loss_factor": {None: mount.loss_factor},
-    }[field_name]
+    mount, parsed = mounts[mount_name]
+    values_si, missing = _nominal(mount, field_name, parsed)
+    if missing:
+        return None, [((*where, "path"), missing)]
+    current = dict(zip(components or (None,), values_si, strict=True))
     chosen = (part,) if part else (components or (None,))
     nominal = tuple(current[c] / to_si for c in chosen)
     count = len(nominal)
@@ -250,6 +439,11 @@ def _design_variable(
             values[key] = _as_tuple(raw, count, key)
         except ValueError as error:
             errors.append(((*where, key), str(error)))
+    domain = DESIGN_DOMAINS[field_name]
+    for key in ("lower", "upper", "initial"):
+        if key in values and any(v not in domain for v in values[key]):
+            message = f"expected {domain.describe()}, got {list(values[key])}"
+            errors.append(((*where, key), message))
     if errors:
         return None, errors
     lower, upper, initial = values["lower"], values["upper"], values["initial"]
@@ -265,6 +459,9 @@ def _design_variable(
         )
     prefix = f"mounts.{mount_name}.{field_name}"
     parameters = tuple(prefix if c is None else f"{prefix}.{c}" for c in chosen)
+    rotation = None
+    if field_name == "orientation.euler_deg":
+        rotation = _rotation_design(mount, parsed, chosen)
     variable = DesignVariable(
         path=spec.path,
         parameters=parameters,
@@ -273,30 +470,20 @@ def _design_variable(
         initial=tuple(v * to_si for v in initial),
         to_file=1.0 / to_si,
         scalar=part is not None or not components,
+        rotation=rotation,
     )
     return variable, errors
 
 
-def _excitations(parsed: ProblemIn) -> tuple[dict[str, Excitation], Problems]:
-    excitations, errors = {}, []
-    for name, excitation in parsed.excitations.items():
-        for body in excitation.loads:
-            if body not in parsed.bodies:
-                errors.append((("excitations", name, "loads", body), f"unknown body '{body}'"))
-        excitations[name] = Excitation(
-            name,
-            excitation.frequency_hz,
-            tuple(Load(body, load.force, load.moment) for body, load in excitation.loads.items()),
-        )
-    return excitations, errors
-
-
-def _design_variables(spec: OptimizationIn, mounts: list[Mount]) -> tuple[list, Problems]:
+def _design_variables(
+    spec: OptimizationIn, mounts: list[Mount], rods: list[Rod], parsed: ProblemIn
+) -> tuple[list, Problems]:
     errors: Problems = []
-    by_name = {m.name: m for m in mounts}
+    entries = {entry.name: entry for entry in parsed.mounts}
+    by_name = {m.name: (m, entries[m.name]) for m in mounts}
     variables, claimed = [], {}
     for index, item in enumerate(spec.variables):
-        variable, problems = _design_variable(index, item, by_name)
+        variable, problems = _design_variable(index, item, by_name, {r.name for r in rods})
         errors += problems
         if variable is None:
             continue
@@ -320,8 +507,9 @@ def _criteria(spec: OptimizationIn, context: Conversion) -> tuple[tuple, list[st
     for kind in REGISTRY:
         section = getattr(spec, kind.section.value)
         where = ("optimization", kind.section.value, kind.key)
+        here = replace(context, where=where, criteria=tuple(criteria))
         try:
-            criterion = kind.from_block(getattr(section, kind.key), replace(context, where=where))
+            criterion = kind.from_block(getattr(section, kind.key), here)
         except InputError as error:
             messages += error.messages
             continue
@@ -330,18 +518,49 @@ def _criteria(spec: OptimizationIn, context: Conversion) -> tuple[tuple, list[st
     return tuple(criteria), messages
 
 
+@dataclass(frozen=True)
+class _Statics:
+    """What the optimization's criteria may refer to besides bodies and excitations."""
+
+    crank_axis: tuple[float, float, float] | None = None
+    load_cases: tuple[LoadCase, ...] = ()
+    limits: Limits = field(default_factory=Limits)
+
+
+def _frame_messages(
+    spec: OptimizationIn, crank: tuple | None, free: dict, powertrain: str, document
+) -> list[str]:
+    if spec.frame == "vehicle":
+        return []
+    where = ("optimization", "frame")
+    messages = []
+    if spec.frame == "tra" and crank is None:
+        message = (
+            f"the TRA frame needs powertrain.crank_axis: write `powertrain: {{body: "
+            f"{powertrain}, crank_axis: [x, y, z]}}`"
+        )
+        messages.append(located(document, where, message))
+    held = [d for d in ("rx", "ry", "rz") if d not in free.get(powertrain, ())]
+    if held:
+        message = f"the {spec.frame} frame needs every rotation of '{powertrain}' free"
+        messages.append(located(document, where, f"{message}; the variant holds {', '.join(held)}"))
+    return messages
+
+
 def _optimization(
     parsed: ProblemIn,
     mounts: list[Mount],
+    rods: list[Rod],
     bodies: list[Body],
     variants: list[Variant],
     excitations: dict[str, Excitation],
     document: Document | None,
+    statics: _Statics = _Statics(),
 ) -> tuple[Optimization | None, list[str]]:
     spec = parsed.optimization
     if spec is None:
         return None, []
-    variables, errors = _design_variables(spec, mounts)
+    variables, errors = _design_variables(spec, mounts, rods, parsed)
     messages = [located(document, loc, msg) for loc, msg in errors]
     variant_names = [v.name for v in variants]
     variant = spec.variant if spec.variant is not None else variant_names[0]
@@ -349,18 +568,26 @@ def _optimization(
         message = f"unknown variant '{variant}' (known: {', '.join(variant_names)})"
         return None, [*messages, located(document, ("optimization", "variant"), message)]
     free = next(v for v in variants if v.name == variant).free
-    powertrain = parsed.powertrain or bodies[0].name
+    powertrain = _powertrain(parsed, bodies)
     tracked = free.get(powertrain, ())
+    if not tracked:
+        message = f"the powertrain '{powertrain}' has no free DOF in variant '{variant}'"
+        return None, [*messages, located(document, ("optimization", "variant"), message)]
+    messages += _frame_messages(spec, statics.crank_axis, free, powertrain, document)
     order = spec.constraints.mode_order
     if order is not None and sorted(order) != sorted(tracked):
         message = f"must list each tracked direction of '{powertrain}' once: {', '.join(tracked)}"
         messages.append(located(document, ("optimization", "constraints", "mode_order"), message))
+    name = spec.solver.name or solvers.default_solver(spec.solver.transcription)
     try:
-        if spec.solver.name is not None:
-            solvers.resolve(spec.solver.name, spec.solver.options)
+        solvers.resolve(name, spec.solver.options)
     except InputError as error:
         _, _, reason = error.messages[0].partition(": ")
         messages.append(located(document, ("optimization", "solver", "name"), reason))
+    else:
+        refused = solvers.refused_options(name, spec.solver.options)
+        if refused:
+            messages.append(located(document, ("optimization", "solver", "options"), refused))
     context = Conversion(
         where=("optimization",),
         locate=lambda location, message: located(document, location, message),
@@ -370,18 +597,41 @@ def _optimization(
         free=free,
         bodies={b.name: b for b in bodies},
         excitations=excitations,
+        mounts={m.name: m for m in mounts},
+        variables=tuple(variables),
+        crank_axis=statics.crank_axis,
+        load_cases=statics.load_cases,
+        limits=statics.limits,
     )
     criteria, criterion_messages = _criteria(spec, context)
     optimization = Optimization(
         variant=variant,
+        frame=spec.frame,
         variables=tuple(variables),
         criteria=criteria,
         mode_order=tuple(order) if order else None,
         solver=SolverSettings(
             spec.solver.name, dict(spec.solver.options), spec.solver.transcription
         ),
+        search=SearchSettings(**spec.search.model_dump()),
     )
     return optimization, messages + criterion_messages
+
+
+def _infeasibility_warnings(
+    optimization: Optimization | None, variants: list[Variant], powertrain: str
+) -> list[str]:
+    """Criteria that no design within the bounds can meet (legal input: the solve will report
+    it infeasible, and why)."""
+    if optimization is None:
+        return []
+    free = next(v for v in variants if v.name == optimization.variant).free
+    modes = len(free.get(powertrain, ()))
+    return [
+        f"optimization.{c.section.value}.{c.key}: {hint}: no design can be feasible"
+        for c in optimization.criteria
+        if (hint := c.explain_infeasible(optimization, modes))
+    ]
 
 
 def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | None) -> Problem:
@@ -393,32 +643,59 @@ def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | Non
     errors = _check_names(parsed)
     if errors:
         raise fail(errors)
-    bodies, body_errors = _bodies(parsed)
-    mounts, mount_errors = _mounts(parsed)
+    bodies, body_errors, inertia_warnings = _bodies(parsed)
+    mounts, rods, mount_errors = _mounts(parsed)
     if body_errors or mount_errors:
         raise fail(body_errors + mount_errors)
     variants = _variants(parsed)
-    excitations, excitation_errors = _excitations(parsed)
-    if excitation_errors:
-        raise fail(excitation_errors)
-    optimization, messages = _optimization(parsed, mounts, bodies, variants, excitations, document)
+    excitations, excitation_errors = excitation_blocks(parsed, _powertrain(parsed, bodies))
+    crank, crank_errors = _crank_axis(parsed)
+    if crank_errors:
+        raise fail(crank_errors)
+    load_cases, case_errors = _load_cases(parsed, bodies, crank)
+    limits, limit_errors = _limits(parsed, mounts)
+    if excitation_errors or case_errors or limit_errors:
+        raise fail(excitation_errors + case_errors + limit_errors)
+    statics = _Statics(crank, load_cases, limits)
+    optimization, messages = _optimization(
+        parsed, mounts, rods, bodies, variants, excitations, document, statics
+    )
     if messages:
         raise InputError(messages)
-    warnings = [w for w in map(_inertia_warning, bodies) if w]
+    mount_indices = [i for i, entry in enumerate(parsed.mounts) if isinstance(entry, MountIn)]
+    warnings = inertia_warnings + _static_warnings(parsed)
+    warnings += _infeasibility_warnings(optimization, variants, _powertrain(parsed, bodies))
     warnings += [
         f"mounts[{i}].loss_factor: {m.loss_factor:g} is unusually high for rubber (0.05-0.3)"
-        for i, m in enumerate(mounts)
+        for i, m in zip(mount_indices, mounts, strict=True)
         if m.loss_factor > 1
+    ]
+    warnings += [
+        f"mounts[{i}].loss_factor: {entry.loss_factor:g} is unusually high for rubber (0.05-0.3)"
+        for i, entry in enumerate(parsed.mounts)
+        if isinstance(entry, RodIn) and entry.loss_factor > 1
+    ]
+    warnings += [
+        w
+        for i, m in zip(mount_indices, mounts, strict=True)
+        if m.hydraulic is not None
+        and (w := hydraulic_warning(i, m.stiffness[m.hydraulic.axis], m.hydraulic))
     ]
     return Problem(
         name=parsed.name,
         bodies=tuple(bodies),
         mounts=tuple(mounts),
         variants=tuple(variants),
-        powertrain=parsed.powertrain or bodies[0].name,
+        powertrain=_powertrain(parsed, bodies),
         reference=_references(parsed),
         optimization=optimization,
         excitations=excitations,
         source=source,
         warnings=tuple(warnings),
+        rods=tuple(rods),
+        modal_frequency_hz=parsed.modal_frequency_hz,
+        crank_axis=crank,
+        stiffness_ratio=parsed.stiffness_ratio.dynamic_to_static,
+        load_cases=load_cases,
+        limits=limits,
     )

@@ -5,21 +5,42 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BeforeValidator, Field, create_model
+from pydantic import BeforeValidator, Discriminator, Field, Tag, create_model
 
+from .. import limits
 from ..criteria import REGISTRY, Section
 from ..io.yaml import type_name
+from ..problem import SearchSettings
 from .fields import (
+    Angles3,
+    Count,
     Direction,
+    Frequency,
+    Load3,
+    LossFactor,
+    Mass,
+    Matrix3,
+    MomentOfInertia,
     Name,
     NonNegativeNumber,
     Number,
     NumberOrVector,
+    Point3,
+    Points2,
+    Positive3,
+    PositiveCount,
     PositiveNumber,
+    ProductOfInertia,
+    RotationalStiffness3,
+    Sequence,
+    Stiffness2,
     Stiffness3,
     StrictModel,
+    Title,
     Vector3,
+    in_domain,
     name,
+    vector,
 )
 
 
@@ -29,29 +50,40 @@ class UnitsIn(StrictModel):
     mass: Literal["kg"] = "kg"
     inertia: Literal["kg*m^2"] = "kg*m^2"
     angle: Literal["deg"] = "deg"
+    rotational_stiffness: Literal["N*m/rad"] = "N*m/rad"
 
 
 class InertiaIn(StrictModel):
-    xx: PositiveNumber
-    yy: PositiveNumber
-    zz: PositiveNumber
-    xy: Number = 0.0
-    xz: Number = 0.0
-    yz: Number = 0.0
+    """Moments xx, yy, zz and products xy, xz, yz (which enter the tensor negated), or the
+    tensor itself; `convert` checks that exactly one form is given."""
+
+    xx: MomentOfInertia | None = None
+    yy: MomentOfInertia | None = None
+    zz: MomentOfInertia | None = None
+    xy: ProductOfInertia | None = None
+    xz: ProductOfInertia | None = None
+    yz: ProductOfInertia | None = None
+    tensor: Matrix3 | None = None
 
 
 class BodyIn(StrictModel):
-    mass: PositiveNumber
-    cg: Vector3
+    mass: Mass
+    cg: Point3
     inertia: InertiaIn
 
 
 class OrientationIn(StrictModel):
-    """Direction angles (deg) between each local axis and the vehicle X, Y and Z axes."""
+    """One of three forms (`convert` checks that exactly one is given): direction angles (deg)
+    between each local axis u, v, w and the vehicle X, Y, Z axes; the matrix whose rows are
+    the local axes; or Euler angles (deg) about x, y, z with a `sequence` (see
+    `mountopt.rotations`)."""
 
-    u: Vector3
-    v: Vector3
-    w: Vector3
+    u: Angles3 | None = None
+    v: Angles3 | None = None
+    w: Angles3 | None = None
+    matrix: Matrix3 | None = None
+    euler_deg: Angles3 | None = None
+    sequence: Sequence | None = None
 
 
 def _pair_of_names(value: Any) -> Any:
@@ -61,13 +93,69 @@ def _pair_of_names(value: Any) -> Any:
     return tuple(name(item) for item in value)
 
 
+# --- frequency-dependent elements ----------------------------------------------------------
+
+TableLossFactor = (
+    LossFactor | Annotated[tuple[float, float, float], vector(3, domain=limits.LOSS_FACTOR)]
+)
+
+
+class DynamicIn(StrictModel):
+    """A measured table: at each frequency, the dynamic stiffness along u, v, w (N/mm) and
+    the loss factor (one number for all axes, or one per axis)."""
+
+    frequency_hz: Annotated[list[Frequency], Field(min_length=2)]
+    stiffness: list[Stiffness3]
+    loss_factor: list[TableLossFactor]
+
+
+class HydraulicIn(StrictModel):
+    """The fluid of a hydraulic mount along one local axis (its main rubber is the element's
+    own stiffness and loss factor along that axis)."""
+
+    axis: Literal["u", "v", "w"] = "w"
+    k_f: Annotated[float, in_domain(limits.STIFFNESS), Field(gt=0)]  # N/mm: A_p^2 / C_1
+    m_e: Mass  # kg: fluid inertance as an effective mass A_p^2 I_i
+    c_e: NonNegativeNumber  # N s/mm: inertia-track damping A_p^2 R_i
+    b_r: NonNegativeNumber = 0.0  # N s/mm: viscous damping of the main rubber
+
+
 class MountIn(StrictModel):
     name: Name
     connects: Annotated[tuple[str, str], BeforeValidator(_pair_of_names)]
-    position: Vector3
-    stiffness: Stiffness3
+    position: Point3
+    stiffness: Stiffness3 | None = None  # required unless a `dynamic` table gives it
     orientation: OrientationIn | None = None
-    loss_factor: NonNegativeNumber = 0.0
+    loss_factor: LossFactor | None = None  # 0 unless given (or given by the table)
+    dynamic: DynamicIn | None = None
+    hydraulic: HydraulicIn | None = None
+    static_stiffness: Stiffness3 | None = None  # default: stiffness / stiffness_ratio
+    rotational_stiffness: RotationalStiffness3 = (0.0, 0.0, 0.0)  # N m/rad about u, v, w
+    attachment_stiffness: Stiffness3 | None = None  # N/mm along u, v, w, in series
+
+
+class RodGeometryIn(StrictModel):
+    ends: Points2  # end 1 on connects[0], end 2 on connects[1]
+    stiffness: Stiffness2  # N/mm, each end's bushing
+
+
+class RodIn(StrictModel):
+    name: Name
+    connects: Annotated[tuple[str, str], BeforeValidator(_pair_of_names)]
+    rod: RodGeometryIn
+    loss_factor: LossFactor = 0.0
+
+
+def _element_kind(value: Any) -> str:
+    return "RodIn" if isinstance(value, dict) and "rod" in value else "MountIn"
+
+
+# A mount entry with a `rod` key is a torque rod; the tags are the models' names, which error
+# locations leave out.
+ElementIn = Annotated[
+    Annotated[MountIn, Tag("MountIn")] | Annotated[RodIn, Tag("RodIn")],
+    Discriminator(_element_kind),
+]
 
 
 FreeDofs = Literal["all"] | list[Direction]
@@ -81,7 +169,7 @@ Percentages = dict[Direction, Annotated[NonNegativeNumber, Field(le=100)]]
 
 
 class ReferenceIn(StrictModel):
-    frequencies_hz: dict[Direction, PositiveNumber] = Field(default_factory=dict)
+    frequencies_hz: dict[Direction, Frequency] = Field(default_factory=dict)
     decoupling_percent: Percentages = Field(default_factory=dict)
     optimized_decoupling_percent: Percentages = Field(default_factory=dict)
 
@@ -109,34 +197,182 @@ class SolverIn(StrictModel):
     options: dict[str, Any] = Field(default_factory=dict)
 
 
+_SEARCH = SearchSettings()
+
+
+class SearchIn(StrictModel):
+    """The global search of `solve` (see `problem.SearchSettings`); the defaults are its."""
+
+    screen: Count = _SEARCH.screen
+    starts: PositiveCount = _SEARCH.starts
+    hits: Count = _SEARCH.hits
+    tolerance: PositiveNumber = _SEARCH.tolerance
+    seed: Count = _SEARCH.seed
+    time_s: PositiveNumber = _SEARCH.time_s
+
+
 class OptimizationIn(StrictModel):
     variant: Name | None = None
+    frame: Literal["vehicle", "tra", "principal"] = "vehicle"  # of the decoupling rates
     variables: Annotated[list[VariableIn], Field(min_length=1)]
     constraints: ConstraintsIn = Field(default_factory=ConstraintsIn)  # type: ignore[valid-type]
     objective: ObjectiveIn = Field(default_factory=ObjectiveIn)  # type: ignore[valid-type]
     solver: SolverIn = Field(default_factory=SolverIn)
+    search: SearchIn = Field(default_factory=SearchIn)
 
 
 class LoadIn(StrictModel):
-    force: Vector3 = (0.0, 0.0, 0.0)
-    moment: Vector3 = (0.0, 0.0, 0.0)
+    force: Load3 = (0.0, 0.0, 0.0)
+    moment: Load3 = (0.0, 0.0, 0.0)
 
 
-class ExcitationIn(StrictModel):
-    frequency_hz: PositiveNumber
+class SingleExcitationIn(StrictModel):
+    frequency_hz: Frequency
     loads: Annotated[dict[Name, LoadIn], Field(min_length=1)]
 
 
+# --- excitation by engine order over a speed range ------------------------------------------
+
+
+def _tagged(number_tag: str, table_tag: str):
+    """A number or a table, told apart by its type, so an error names one form only. The tags
+    are names that the messages leave out of field paths (a type name and a model name)."""
+    return Discriminator(lambda value: table_tag if isinstance(value, dict) else number_tag)
+
+
+Rpm = Annotated[tuple[float, float], vector(2, minimum=0.0)]
+
+
+class TorqueTableIn(StrictModel):
+    rpm: Annotated[list[PositiveNumber], Field(min_length=2)]
+    n_m: Annotated[list[NonNegativeNumber], Field(min_length=2)]
+
+
+class ForceTableIn(StrictModel):
+    rpm: Annotated[list[PositiveNumber], Field(min_length=2)]
+    n: Annotated[list[NonNegativeNumber], Field(min_length=2)]
+
+
+class TorqueIn(StrictModel):
+    amplitude: Annotated[
+        Annotated[NonNegativeNumber, Tag("float")] | Annotated[TorqueTableIn, Tag("TorqueTableIn")],
+        _tagged("float", "TorqueTableIn"),
+    ]
+    about: Literal["crank"] | Vector3
+    phase_deg: Number = 0.0  # relative to the force
+
+
+class UnbalanceIn(StrictModel):
+    mass_kg: Mass  # reciprocating mass per cylinder
+    crank_radius_mm: Annotated[float, in_domain(limits.COORDINATE), Field(gt=0)]
+    rod_length_mm: Annotated[float, in_domain(limits.COORDINATE), Field(gt=0)]
+    cylinders: Literal[4] = 4
+
+
+class ForceIn(StrictModel):
+    unbalance: UnbalanceIn | None = None
+    amplitude: (
+        Annotated[
+            Annotated[NonNegativeNumber, Tag("float")]
+            | Annotated[ForceTableIn, Tag("ForceTableIn")],
+            _tagged("float", "ForceTableIn"),
+        ]
+        | None
+    ) = None
+    along: Vector3 = (0.0, 0.0, 1.0)  # the cylinder axis
+    at: Vector3 | None = None  # where it acts; default the CG
+
+
+class OrderExcitationIn(StrictModel):
+    rpm: Rpm
+    order: PositiveNumber
+    body: Name | None = None  # default: the powertrain
+    torque: TorqueIn | None = None
+    force: ForceIn | None = None
+
+
+ExcitationIn = Annotated[
+    Annotated[SingleExcitationIn, Tag("SingleExcitationIn")]
+    | Annotated[OrderExcitationIn, Tag("OrderExcitationIn")],
+    Discriminator(
+        lambda value: (
+            "OrderExcitationIn"
+            if isinstance(value, dict) and "rpm" in value
+            else "SingleExcitationIn"
+        )
+    ),
+]
+
+
+def _powertrain_form(value: Any) -> Any:
+    """`powertrain: engine` is short for `powertrain: {body: engine}`."""
+    return {"body": name(value)} if isinstance(value, str) else value
+
+
+class PowertrainIn(StrictModel):
+    body: Name
+    crank_axis: Vector3 | None = None  # vehicle axes; any length but 0
+
+
+def _axis_form(value: Any) -> Any:
+    if value == "crank":
+        return value
+    if isinstance(value, list | tuple):
+        return value
+    raise ValueError(f"expected 'crank' or 3 numbers, got {type_name(value)} {value!r}")
+
+
+class StaticTorqueIn(StrictModel):
+    """A static torque about the crank axis (or `axis`), in N m."""
+
+    body: Name | None = None  # default: the powertrain
+    moment: Number
+    axis: Annotated[Literal["crank"] | Vector3, BeforeValidator(_axis_form)] = "crank"
+
+
+class PointLoadIn(StrictModel):
+    force: Vector3 = (0.0, 0.0, 0.0)  # N
+    moment: Vector3 = (0.0, 0.0, 0.0)  # N m
+    at: Vector3 | None = None  # the force's point, in the file's length unit; default: the CG
+
+
+class LoadCaseIn(StrictModel):
+    gravity: Vector3 | None = None  # in g, on every free body at its CG
+    torque: StaticTorqueIn | None = None
+    loads: dict[Name, PointLoadIn] = Field(default_factory=dict)
+
+
+class StiffnessRatioIn(StrictModel):
+    dynamic_to_static: PositiveNumber = 1.0
+
+
+Limit3 = Positive3 | None
+
+
+class LimitsIn(StrictModel):
+    """The largest |local deflection| (mm) and |force| (N) along u, v, w, by mount name;
+    `default` for every mount not named, `null` for none."""
+
+    deflection_mm: dict[Name, Limit3] = Field(default_factory=dict)
+    force_n: dict[Name, Limit3] = Field(default_factory=dict)
+
+
 class ProblemIn(StrictModel):
-    name: str
+    name: Title
     units: UnitsIn | None = None
-    powertrain: Name | None = None
+    powertrain: Annotated[PowertrainIn, BeforeValidator(_powertrain_form)] | None = None
+    stiffness_ratio: StiffnessRatioIn = Field(default_factory=StiffnessRatioIn)
+    load_cases: dict[Name, LoadCaseIn] = Field(default_factory=dict)
+    limits: LimitsIn | None = None
     bodies: Annotated[dict[Name, BodyIn], Field(min_length=1)]
-    mounts: Annotated[list[MountIn], Field(min_length=1)]
+    mounts: Annotated[list[ElementIn], Field(min_length=1)]
     variants: dict[Name, VariantIn] | None = None
     reference: dict[Name, ReferenceIn] = Field(default_factory=dict)
     optimization: OptimizationIn | None = None
     excitations: dict[Name, ExcitationIn] = Field(default_factory=dict)
+    # Frequency-dependent elements: the modes' stiffness at this frequency (Hz); default: at
+    # each mode's own frequency.
+    modal_frequency_hz: PositiveNumber | None = None
 
 
 def model_names() -> set[str]:

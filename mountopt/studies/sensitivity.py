@@ -16,13 +16,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import limits
 from ..analysis.modal import analyse, batch_analysis, batch_body_modes, body_modes
 from ..design import design_space
 from ..errors import InputError
-from ..model import System, build_system
+from ..model import System
 from ..problem import AXES, LOCAL_AXES, DesignVariable, Problem
 from ..units import FILE_UNITS, N_PER_MM
-from .sweep import powertrain_mounts
+from .sweep import powertrain_mounts, tracked_system
 
 TWO_PI = 2 * np.pi
 
@@ -85,10 +86,24 @@ def eigen_derivatives(
     return d_lambda, d_energy
 
 
+def constant_stiffness(system: System, study: str) -> None:
+    """These studies differentiate and batch the constant K; frequency-dependent elements
+    would need the fixed point's total derivative, which they do not take."""
+    dependent = [m.name for m in system.problem.mounts if m.frequency_dependent]
+    if dependent:
+        raise InputError(
+            [
+                f"method: the {study} study supports constant stiffness only; "
+                f"{', '.join(dependent)} depend(s) on frequency (`sweep` and `solve` handle them)"
+            ]
+        )
+
+
 def local_sensitivity(
     problem: Problem, variant: str | None = None, include_positions: bool = False
 ) -> LocalSensitivity:
-    system = build_system(problem, variant)
+    system = tracked_system(problem, variant)
+    constant_stiffness(system, "local")
     names = _parameter_names(problem, include_positions)
     indices = [system.parameters.index(n) for n in names]
     result = analyse(system)
@@ -187,15 +202,22 @@ def sobol_sensitivity(
     `samples` is the base sample count N of Saltelli's scheme (a power of 2); the model runs
     N (D + 2) times, in batches.
     """
-    if samples < 2 or samples & (samples - 1):
-        raise InputError([f"samples: must be a power of 2 of at least 2, got {samples}"])
+    if samples < 2 or samples & (samples - 1) or samples > limits.MAX_SOBOL_SAMPLES:
+        raise InputError(
+            [
+                f"samples: must be a power of 2 from 2 to {limits.MAX_SOBOL_SAMPLES:,}, "
+                f"got {samples:,}"
+            ]
+        )
+    limits.check_seed(seed)
     from SALib.analyze import sobol as sobol_analyze  # SALib loads only for this study
     from SALib.sample import sobol as sobol_sample
 
     if variables is None:
         variables = problem.optimization.variables if problem.optimization else None
     variables = variables or _default_variables(problem)
-    system = build_system(problem, variant)
+    system = tracked_system(problem, variant)
+    constant_stiffness(system, "Sobol")
     space = design_space(variables, system.parameters)
     definition = {
         "num_vars": space.size,
@@ -203,8 +225,7 @@ def sobol_sensitivity(
         "bounds": [[0.0, 1.0]] * space.size,
     }
     unit = sobol_sample.sample(definition, samples, calc_second_order=False, seed=seed)
-    parameters = np.tile(system.parameters.nominal, (len(unit), 1))
-    parameters[:, space.indices] = space.lower + unit * space.span
+    parameters = space.parameter_rows(unit, system.parameters.nominal)
     directions, frequencies, rates = _batched(system, parameters, problem.powertrain, progress)
     first, total, first_conf, total_conf = {}, {}, {}, {}
     for kind, values in (("frequency", frequencies), ("decoupling", rates)):

@@ -1,6 +1,6 @@
 """What the transcriptions share: the structure that fixes an NLP's expressions, the model's
-parameters as NLP parameters, the criteria's terms gathered into named blocks, and one
-problem's numbers (bounds and parameter values).
+parameters as NLP parameters, what criteria see of the model, the criteria's terms gathered
+into named blocks, and one problem's numbers (bounds and parameter values).
 
 Every number of a problem is an NLP parameter or a bound, so the expressions depend only on
 the `Structure`: one `Template`, and one solver built on it, serve every problem of it.
@@ -8,7 +8,7 @@ the `Structure`: one `Template`, and one solver built on it, serve every problem
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
@@ -16,13 +16,26 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..analysis.frames import ROTATIONS, Frame
+from ..analysis.frames import rotation as frame_rotation
 from ..analysis.tracked import DesignAnalysis, Tracking, analyse_design
 from ..criteria import REGISTRY
-from ..criteria.base import Block, Criterion, Data, Numbers, Setup, SymbolicModel
+from ..criteria.base import (
+    Block,
+    Criterion,
+    Data,
+    Numbers,
+    Setup,
+    SymbolicElement,
+    SymbolicModel,
+)
+from ..design import DesignLayout
 from ..model import Topology
-from .nlp import Nlp, Template
+from .nlp import Inequality, Nlp, Template
 
 TWO_PI = 2 * np.pi
+
+Dynamic = Callable[[], tuple[ca.Function, ca.Function]]  # () -> (p, f) -> (K', K''), elements
 
 
 class Kind(StrEnum):
@@ -40,9 +53,10 @@ class Structure:
     topology: Topology
     parameter_count: int
     fixed: tuple[int, ...]  # parameters held as NLP parameters: the nonzero, undesigned ones
-    design: tuple[int, ...]  # parameters the design sets
+    design: DesignLayout  # which parameters the design sets, and how
     tracking: Tracking
     criteria: tuple[tuple[type[Criterion], Hashable], ...]
+    fixed_modal_frequency: bool = False  # modes take K'(X) at one frequency, a parameter
 
     @property
     def n_dofs(self) -> int:
@@ -58,53 +72,140 @@ def in_registry_order(criteria: Sequence[Criterion]) -> tuple[Criterion, ...]:
 
 
 def structure_of(setup: Setup, criteria: Sequence[Criterion]) -> Structure:
-    designed = {int(i) for i in setup.space.indices}
+    designed = set(setup.space.layout.written)
     nonzero = np.flatnonzero(setup.system.parameters.nominal)
     return Structure(
         topology=setup.system.topology,
         parameter_count=len(setup.system.parameters),
         fixed=tuple(int(i) for i in nonzero if int(i) not in designed),
-        design=tuple(int(i) for i in setup.space.indices),
+        design=setup.space.layout,
         tracking=setup.tracking,
         criteria=tuple((type(c), c.structure(setup)) for c in criteria),
+        fixed_modal_frequency=setup.problem.modal_frequency_hz is not None
+        and setup.system.frequency_dependent,
     )
 
 
 def core_sizes(structure: Structure) -> tuple[tuple[str, int], ...]:
     """The NLP parameters every transcription has, before its own and the criteria's."""
+    frame = (("frame_rotation", 9),) if structure.tracking.frame is not Frame.VEHICLE else ()
     return (
         ("nominal", len(structure.fixed)),
-        ("design_lower", len(structure.design)),
-        ("design_span", len(structure.design)),
+        ("design_lower", len(structure.design.names)),
+        ("design_span", len(structure.design.names)),
+        ("design_angles", structure.design.fixed_angle_count),
         ("dof_scale", structure.n_dofs),
         ("omega2_ref", 1),
+        *((("modal_frequency_hz", 1),) if structure.fixed_modal_frequency else ()),
+        *frame,
     )
 
 
 def core_values(setup: Setup, structure: Structure) -> dict[str, Any]:
+    """The values of `core_sizes`'s parameters for one problem."""
     space = setup.space
-    return {
+    values: dict[str, Any] = {
         "nominal": setup.system.parameters.nominal[list(structure.fixed)],
         "design_lower": space.lower,
         "design_span": space.span,
+        "design_angles": space.fixed_angles,
         "dof_scale": setup.dof_scale,
         "omega2_ref": setup.residual_scale,
     }
-
-
-def _placement(count: int, indices: Sequence[int]) -> ca.DM:
-    """The 0/1 matrix that puts a vector's entries at `indices` of a vector of `count`."""
-    sparsity = ca.Sparsity.triplet(count, len(indices), list(indices), list(range(len(indices))))
-    return ca.DM(sparsity, 1.0)
+    if structure.fixed_modal_frequency:
+        values["modal_frequency_hz"] = setup.problem.modal_frequency_hz
+    if structure.tracking.frame is not Frame.VEHICLE:
+        values["frame_rotation"] = frame_rotation(setup.problem, structure.tracking.frame).ravel()
+    return values
 
 
 def model_parameters(structure: Structure, core: Mapping[str, ca.SX], design: ca.SX) -> ca.SX:
     """The model's parameter vector p as an expression of the design and the core
     parameters: the undesigned zeros stay exact zeros, which CasADi folds away."""
-    count = structure.parameter_count
+    p = ca.SX.zeros(structure.parameter_count)
+    for k, index in enumerate(structure.fixed):
+        p[index] = core["nominal"][k]
     values = core["design_lower"] + design * core["design_span"]
-    return ca.mtimes(_placement(count, structure.fixed), core["nominal"]) + ca.mtimes(
-        _placement(count, structure.design), values
+    return structure.design.apply(p, values, core["design_angles"])
+
+
+def symbolic_elements(
+    structure: Structure, dynamic: Dynamic, p: ca.SX
+) -> Callable[[ca.SX], tuple[SymbolicElement, ...]]:
+    """f (Hz) -> every element's `SymbolicElement` on the model's p."""
+    names = [element[0] for element in structure.topology.elements]
+
+    def at(frequency_hz) -> tuple[SymbolicElement, ...]:
+        parts = dynamic()[1](p, frequency_hz)
+        return tuple(
+            SymbolicElement(name, *parts[4 * i : 4 * i + 4]) for i, name in enumerate(names)
+        )
+
+    return at
+
+
+def _in_frame(rotation: ca.SX | None, rows: list[int], vector: ca.SX) -> ca.SX:
+    """The vector with its entries `rows` turned by `rotation` (None: as it is)."""
+    if rotation is None:
+        return vector
+    turned = ca.SX(vector)
+    turned[rows] = rotation @ vector[rows]
+    return turned
+
+
+def _frame_rows(structure: Structure) -> list[int]:
+    """The system rows of the tracked body's rotations, which a frame turns."""
+    dofs = structure.topology.dofs
+    body = structure.tracking.body
+    return [dofs.index((body, d)) for d in ROTATIONS if (body, d) in dofs]
+
+
+def energies(
+    structure: Structure, core: Mapping[str, ca.SX], phis: Sequence[ca.SX], momenta: Sequence
+) -> ca.SX:
+    """Each powertrain slot's energy fraction in its tracked DOF, `phi_r (M phi)_r`, measured
+    in the tracking's frame (the powertrain's rotations turned)."""
+    frame = ca.reshape(core["frame_rotation"], 3, 3).T if "frame_rotation" in core else None
+    turned = _frame_rows(structure)
+    return ca.vertcat(
+        *(
+            _in_frame(frame, turned, phis[j])[row] * _in_frame(frame, turned, momenta[j])[row]
+            for j, row in enumerate(structure.tracking.rows)
+        )
+    )
+
+
+def model_of(
+    structure: Structure,
+    core: Mapping[str, ca.SX],
+    design: ca.SX,
+    p: ca.SX,
+    system: Sequence[ca.SX],
+    modes: tuple[ca.SX, ca.SX, ca.SX],
+    **extra: Any,
+) -> SymbolicModel:
+    """What criteria see: the design, the model's p and the `system` outputs on it (M, K, D,
+    K_s, the local maps and static stiffnesses), and the tracked modes (frequencies, shapes,
+    energy fractions) as the transcription holds them; `extra` sets the optional fields."""
+    mass, stiffness, damping, static, local_maps, static_local = system
+    frequencies, shapes, energy = modes
+    return SymbolicModel(
+        design=design,
+        p=p,
+        mass=mass,
+        stiffness=stiffness,
+        damping=damping,
+        static_stiffness=static,
+        local_maps=local_maps,
+        static_local=static_local,
+        frequencies=frequencies,
+        shapes=shapes,
+        energy=energy,
+        tracking=structure.tracking,
+        dof_labels=structure.dof_labels,
+        dof_scale=core["dof_scale"],
+        residual_scale=core["omega2_ref"],
+        **extra,
     )
 
 
@@ -115,6 +216,7 @@ class Blocks:
     variables: list[Block] = field(default_factory=list)
     equalities: list[Block] = field(default_factory=list)
     inequalities: list[Block] = field(default_factory=list)
+    owners: dict[str, str] = field(default_factory=dict)  # inequality block -> its criterion
 
 
 @dataclass(frozen=True)
@@ -128,8 +230,8 @@ class Gathered:
     data: list[tuple[str, ca.SX]]  # ("<criterion key>.<name>", symbol)
 
 
-def gather(structure: Structure, model: SymbolicModel, blocks: Blocks) -> Gathered:
-    """Asks every criterion of the structure for its terms on `model`."""
+def gather(structure: Structure, model: Any, blocks: Blocks) -> Gathered:
+    """Asks every criterion of the structure for its terms on `model` (a SymbolicModel)."""
     objective, outputs, data_symbols = ca.SX(0), {"E": model.energy}, []
     for kind, criterion_structure in structure.criteria:
         data = Data(kind.key)
@@ -137,6 +239,7 @@ def gather(structure: Structure, model: SymbolicModel, blocks: Blocks) -> Gather
         blocks.variables += terms.variables
         blocks.equalities += terms.equalities
         blocks.inequalities += terms.inequalities
+        blocks.owners.update({b.name: kind.key for b in terms.inequalities})
         if terms.objective is not None:
             objective += terms.objective
         outputs.update({f"{kind.key}_{name}": value for name, value in terms.outputs.items()})
@@ -181,6 +284,7 @@ class Vectors:
     constraints: dict[str, slice]
     parameters: dict[str, slice]
     bounded: dict[str, np.ndarray]
+    inequalities: dict[str, Inequality]
 
     def template(self, x: Any, p: Any, f: Any, g: Any, outputs: ca.Function, **extra) -> Template:
         """The Template of these vectors' layout, with the NLP's own x, p, f, g and outputs
@@ -197,36 +301,9 @@ class Vectors:
             parameters=self.parameters,
             bounded=self.bounded,
             outputs=outputs,
+            inequalities=self.inequalities,
             **extra,
         )
-
-
-def model_of(
-    structure: Structure,
-    core: Mapping[str, ca.SX],
-    design: ca.SX,
-    matrices: Sequence[ca.SX],
-    frequencies: ca.SX,
-    shapes: ca.SX,
-    energy: ca.SX,
-) -> SymbolicModel:
-    """What criteria see: the design, the model's p and `matrices` (M, K, D) on it, and the
-    tracked modes as the transcription holds them."""
-    mass, stiffness, damping = matrices
-    return SymbolicModel(
-        design=design,
-        p=model_parameters(structure, core, design),
-        mass=mass,
-        stiffness=stiffness,
-        damping=damping,
-        frequencies=frequencies,
-        shapes=shapes,
-        energy=energy,
-        tracking=structure.tracking,
-        dof_labels=structure.dof_labels,
-        dof_scale=core["dof_scale"],
-        residual_scale=core["omega2_ref"],
-    )
 
 
 def vectors(blocks: Blocks, parameters: Sequence[tuple[str, ca.SX]]) -> Vectors:
@@ -247,6 +324,9 @@ def vectors(blocks: Blocks, parameters: Sequence[tuple[str, ca.SX]]) -> Vectors:
         constraints=block_slices(rows),
         parameters=slices([(name, symbol.numel()) for name, symbol in parameters]),
         bounded=bounded,
+        inequalities={
+            b.name: Inequality(blocks.owners[b.name], b.unit, b.labels) for b in blocks.inequalities
+        },
     )
 
 

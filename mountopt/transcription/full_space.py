@@ -6,8 +6,12 @@ scaling, the criteria's data) is an NLP parameter or a bound: the expressions de
 the `Structure`, so one `Template`, and one solver built on it, serve every problem of it.
 
 Variables, each scaled to order 1:
-- the normalized design `x in [0, 1]`;
-- the tracked modes' frequencies `f_j` in Hz;
+- the normalized design `x in [0, 1]`; its SI values set the model parameters through the
+  design's layout (`mountopt.design`): one parameter each, or a designed inclination's nine
+  rotation entries through the Euler angles;
+- the tracked modes' frequencies `f_j` in Hz: the powertrain's, then any other body's mode
+  that a criterion tracks (`Criterion.tracked_modes`); the powertrain's alone are the model's
+  `frequencies`, `shapes` and `energy`, the others' are `other_frequencies`;
 - their shapes in diagonally scaled coordinates, `phi_j = S psi_j` with `S = diag(M0)^(-1/2)`,
   so that `psi_j' (S M S) psi_j = 1` gives entries of order 1;
 - any variables of the criteria (the body response's complex amplitudes, for one).
@@ -19,7 +23,7 @@ variable (the band on `f_j`) becomes that variable's bounds.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import casadi as ca
@@ -31,17 +35,20 @@ from ..criteria.base import Block, Criterion, Setup, labelled
 from .common import (
     TWO_PI,
     Blocks,
+    Dynamic,
     Kind,
     Structure,
     Transcribed,
     core_sizes,
     core_values,
+    energies,
     gather,
     in_registry_order,
     model_of,
     model_parameters,
     numbers,
     structure_of,
+    symbolic_elements,
     vectors,
 )
 from .nlp import Nlp, Template
@@ -50,53 +57,90 @@ TEMPLATES: StructureCache[Template] = StructureCache(size=64)
 
 
 def template(
-    structure: Structure, function: ca.Function, parameter_names: tuple[str, ...]
+    structure: Structure, function: ca.Function, dynamic: Dynamic | None = None
 ) -> Template:
     """The symbolic NLP of a structure, built once per process. `function` is the system's
-    `p -> (M, K, D)` and `parameter_names` its parameters' names; the topology fixes both."""
-    return TEMPLATES.get(structure, lambda: _build(structure, function, parameter_names))
+    `p -> (M, K, D)` and `dynamic()` gives its `(p, f) -> (K', K'')` and `(p, f) -> elements`
+    (see `System.dynamic_function`; called only where the NLP needs them); the topology fixes
+    them all."""
+    return TEMPLATES.get(structure, lambda: _build(structure, function, dynamic))
 
 
-def _build(structure: Structure, function: ca.Function, parameter_names: tuple[str, ...]):
+def _modal_stiffness(
+    structure: Structure, stiffness: ca.SX, dynamic: Callable | None, core: dict, frequency: ca.SX
+) -> list[ca.SX]:
+    """The stiffness in each tracked mode's residual (every slot's): K, or with
+    frequency-dependent elements K'(f_j) at the mode's own frequency variable (or K'(X) at a
+    fixed one)."""
+    slots = structure.tracking.slots
+    if dynamic is None or not structure.topology.frequency_dependent:
+        return [stiffness] * slots
+    if structure.fixed_modal_frequency:
+        return [dynamic(core["modal_frequency_hz"])[0]] * slots
+    return [dynamic(frequency[j])[0] for j in range(slots)]
+
+
+def _build(structure: Structure, function: ca.Function, dynamic: Dynamic | None = None):
     n, tracking = structure.n_dofs, structure.tracking
-    m = len(tracking)
+    m, slots = len(tracking), tracking.slots
     core = {name: ca.SX.sym(name, size) for name, size in core_sizes(structure)}
-    design = ca.SX.sym("x", len(structure.design))
-    frequency = ca.SX.sym("f", m)
-    shapes = ca.SX.sym("psi", n, m)
-    mass, stiffness, damping = function(model_parameters(structure, core, design))
+    design = ca.SX.sym("x", len(structure.design.names))
+    frequency = ca.SX.sym("f", slots)
+    shapes = ca.SX.sym("psi", n, slots)
+    p = model_parameters(structure, core, design)
+    system = function(p)
+    mass, stiffness = system[0], system[1]
+    dynamic_stiffness = None
+    element_terms = None
+    if dynamic is not None:
+        if structure.topology.frequency_dependent:
+            stiffness_at = dynamic()[0]
+
+            def dynamic_stiffness(frequency_hz):
+                return tuple(stiffness_at(p, frequency_hz))
+
+        element_terms = symbolic_elements(structure, dynamic, p)
+    modal = _modal_stiffness(structure, stiffness, dynamic_stiffness, core, frequency)
     # S M S psi is evaluated as s * (M (s * psi)): S is a parameter, and forming S M S would
     # add n^2 products to the expressions (and to their Hessian).
     s, omega2_ref = core["dof_scale"], core["omega2_ref"]
-    residuals, normalizations, energies, phis = [], [], [], []
-    for j in range(m):
+    residuals, normalizations, momenta, phis = [], [], [], []
+    for j in range(slots):
         phi = s * shapes[:, j]
         momentum = mass @ phi
         eigenvalue = (TWO_PI * frequency[j]) ** 2
-        residuals.append(s * (stiffness @ phi - eigenvalue * momentum) / omega2_ref)
+        residuals.append(s * (modal[j] @ phi - eigenvalue * momentum) / omega2_ref)
         normalizations.append(ca.dot(phi, momentum) - 1)
-        energies.append(phi[tracking.rows[j]] * momentum[tracking.rows[j]])
+        momenta.append(momentum)
         phis.append(phi)
-    dof_labels = structure.dof_labels
-    matrices = (mass, stiffness, damping)
-    shaped, energy = ca.horzcat(*phis), ca.vertcat(*energies)
-    model = model_of(structure, core, design, matrices, frequency, shaped, energy)
-    directions = tracking.directions
+    modes = (frequency[:m], ca.horzcat(*phis[:m]), energies(structure, core, phis[:m], momenta[:m]))
+    model = model_of(
+        structure,
+        core,
+        design,
+        p,
+        system,
+        modes,
+        other_frequencies=frequency[m:],
+        dynamic_stiffness=dynamic_stiffness,
+        element_terms=element_terms,
+    )
+    directions = tracking.slot_labels
     blocks = Blocks()
     blocks.variables += [
-        Block("design", design, tuple(parameter_names[i] for i in structure.design)),
+        Block("design", design, structure.design.names),
         Block("frequencies", frequency, labelled("f", directions)),
         Block(
             "shapes",
             ca.vec(shapes),
-            tuple(f"psi[{d}][{dof}]" for d in directions for dof in dof_labels),
+            tuple(f"psi[{d}][{dof}]" for d in directions for dof in structure.dof_labels),
         ),
     ]
     blocks.equalities += [
         Block(
             "residuals",
             ca.vertcat(*residuals),
-            tuple(f"residual[{d}][{dof}]" for d in directions for dof in dof_labels),
+            tuple(f"residual[{d}][{dof}]" for d in directions for dof in structure.dof_labels),
         ),
         Block("normalizations", ca.vertcat(*normalizations), labelled("normalization", directions)),
     ]
@@ -130,10 +174,10 @@ class FullSpace(Transcribed):
         self, x: np.ndarray, p0: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Normalized design, frequencies (Hz) and mass-normalized shapes (columns) of an NLP
-        point."""
+        point: every slot's."""
         blocks = self.template.variables
-        n, m = self.structure.n_dofs, len(self.setup.tracking)
-        shapes = x[blocks["shapes"]].reshape(m, n).T * self.setup.dof_scale[:, None]
+        n, slots = self.structure.n_dofs, self.setup.tracking.slots
+        shapes = x[blocks["shapes"]].reshape(slots, n).T * self.setup.dof_scale[:, None]
         return x[blocks["design"]], x[blocks["frequencies"]], shapes
 
     def warm_start(self, design: np.ndarray, analysis: DesignAnalysis | None = None) -> np.ndarray:
@@ -143,8 +187,8 @@ class FullSpace(Transcribed):
         analysis = self.analysis(design, analysis)
         x = self.initial_point(design, analysis)
         blocks = self.template.variables
-        x[blocks["frequencies"]] = analysis.frequencies_hz
-        shapes = analysis.modal.shapes[:, analysis.indices] / self.setup.dof_scale[:, None]
+        x[blocks["frequencies"]] = analysis.modal.frequencies_hz[analysis.slot_indices]
+        shapes = analysis.modal.shapes[:, analysis.slot_indices] / self.setup.dof_scale[:, None]
         x[blocks["shapes"]] = shapes.T.ravel()
         return x
 
@@ -154,9 +198,10 @@ def transcribe(setup: Setup, criteria: Sequence[Criterion]) -> FullSpace:
     criteria = in_registry_order(criteria)
     structure = structure_of(setup, criteria)
     system = setup.system
-    shared = template(structure, system.function, system.parameters.names)
-    transcription = FullSpace(
-        setup, criteria, structure, numbers(setup, criteria, shared, core_values(setup, structure))
+    shared = template(
+        structure, system.function, lambda: (system.dynamic_function, system.element_function)
     )
+    values = core_values(setup, structure)
+    transcription = FullSpace(setup, criteria, structure, numbers(setup, criteria, shared, values))
     x0 = transcription.warm_start(setup.space.normalized(setup.space.initial), setup.initial)
     return replace(transcription, nlp=transcription.nlp.with_start(x0))

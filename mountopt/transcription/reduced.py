@@ -17,8 +17,9 @@ stiffnesses and loss factors move only K and D), so the modal expansion is exact
     dlambda_j/dx_a = phi_j' K_a phi_j,      df_j = dlambda_j / (8 pi^2 f_j)
     dphi_j/dx_a = sum_{i != j} phi_i (phi_i' K_a phi_j) / (lambda_j - lambda_i)
 
-with K_a = dK/dx_a from each element's exact derivatives (`model.element_jacobian`). The exact
-Hessian of the Lagrangian L = sigma F + lambda' G is assembled from this block structure:
+with K_a = dK/dx_a in closed form from each designed mount's W and dW/dr
+(`model.mount_deflection`; its translational spring adds W' diag(k) W to K). The exact Hessian
+of the Lagrangian L = sigma F + lambda' G is assembled from this block structure:
 
     H = T' (W + W_R) T,   T = [I; Z],   Z = dz/dy
 
@@ -29,13 +30,20 @@ bordered system; in the modal basis that is closed form:
     b = Phi' dL/dphi_j,   mu_j = Phi a,   a_i = b_i / (lambda_j - lambda_i) (i != j),
     a_j = (dL/df_j) / (8 pi^2 f_j),   nu_j = -b_j
 
-W_R's blocks: <K_ab, sum_j mu_j phi_j'> (from `model.element_hessian`), K_a mu_j (x, phi_j),
-nu_j M (phi_j, phi_j), -8 pi^2 f_j M mu_j (f_j, phi_j) and -8 pi^2 mu_j' M phi_j (f_j, f_j).
+W_R's blocks: <K_ab, sum_j mu_j phi_j'> (closed form: W is affine in the position),
+K_a mu_j (x, phi_j), nu_j M (phi_j, phi_j), -8 pi^2 f_j M mu_j (f_j, phi_j) and
+-8 pi^2 mu_j' M phi_j (f_j, f_j).
 
 The solver gets f, g, their first derivatives and this Hessian as Functions that call into
 numpy through zero-copy buffers; nothing here is differentiated symbolically beyond the
 criteria's terms and one element. The NLP has no explicit algebra for the eigenpairs, so
 `export` keeps the full-space transcription.
+
+What it takes (`unsupported` names the rest, and `optimize.prepare` then falls back to the full
+transcription, or refuses an explicit choice of this one): constant-stiffness elements, a design
+of the positions, stiffnesses and loss factors of mounts without an attachment, the
+powertrain's modes alone, rates in the vehicle frame, and no criterion with NLP variables of its
+own but body_response.
 """
 
 from __future__ import annotations
@@ -47,27 +55,33 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..analysis.frames import Frame
 from ..analysis.modal import assign
 from ..analysis.tracked import DesignAnalysis
 from ..cache import StructureCache
-from ..criteria.base import Block, Criterion, Setup
+from ..criteria.base import Block, Criterion, Setup, SymbolicModel
+from ..criteria.body_response import BodyResponse
 from ..errors import InputError
-from ..model import Layout, element_deflection, numeric_system
+from ..model import MOUNT_FIELDS, MountLayout, mount_deflection, numeric_system
 from ..numeric import Buffered
+from ..problem import Mount
 from .common import (
     TWO_PI,
     Blocks,
+    Dynamic,
     Kind,
     Structure,
     Transcribed,
     core_sizes,
     core_values,
+    energies,
     gather,
     in_registry_order,
     model_of,
     model_parameters,
     numbers,
     structure_of,
+    symbolic_elements,
     vectors,
 )
 from .nlp import Nlp, Template
@@ -159,6 +173,14 @@ def _block_entries(rows: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np
     )
 
 
+LOSS_FACTOR = MOUNT_FIELDS - 1  # a mount's loss factor, after its rotation's nine entries
+
+
+def _owners(layout: MountLayout) -> dict[int, tuple[int, int]]:
+    """Each mount parameter's mount and place among its `MOUNT_FIELDS`."""
+    return {int(i): (k, f) for k, row in enumerate(layout.parameters) for f, i in enumerate(row)}
+
+
 @dataclass(frozen=True)
 class _DesignMap:
     """Where each design variable acts: its element and field (position x, y, z or stiffness
@@ -169,24 +191,13 @@ class _DesignMap:
     field: np.ndarray  # (variables,) 0-5, or -1
 
     @classmethod
-    def of(cls, layout: Layout, design: Sequence[int], names: Sequence[str]) -> _DesignMap:
-        owner = {
-            int(i): (k, f)
-            for k, row in enumerate(layout.mount_parameters)
-            for f, i in enumerate(row)
-        }
+    def of(cls, layout: MountLayout, design: Sequence[int]) -> _DesignMap:
+        """The map of a design that `unsupported` accepts."""
+        owner = _owners(layout)
         mounts, slot, fields = [], [], []
         for index in design:
-            if int(index) not in owner:
-                raise InputError(
-                    [
-                        f"optimization.solver.transcription: the reduced transcription designs "
-                        f"mount positions, stiffnesses and loss factors, not {names[int(index)]}; "
-                        "use the full one"
-                    ]
-                )
             mount, offset = owner[int(index)]
-            if offset >= FIELDS:  # the loss factor (rotations are not designed)
+            if offset >= FIELDS:  # the loss factor
                 slot.append(-1)
                 fields.append(-1)
                 continue
@@ -195,6 +206,65 @@ class _DesignMap:
             slot.append(mounts.index(mount))
             fields.append(offset)
         return cls(np.array(mounts, int), np.array(slot, int), np.array(fields, int))
+
+
+def unsupported(setup: Setup, criteria: Sequence[Criterion]) -> list[str]:
+    """Why the reduced transcription cannot take a problem, each reason naming its field; none
+    where it can. It takes K as the designed mounts' translational springs `W' diag(k) W` plus
+    a part the design does not move, with modes of the powertrain alone."""
+    problem, system, space = setup.problem, setup.system, setup.space
+    reasons = [
+        f"mounts[{k}] ({element.name}): its stiffness depends on frequency (a table or a "
+        "fluid); it takes the modes of a constant K alone"
+        for k, element in enumerate(problem.mounts)
+        if element.frequency_dependent
+    ]
+    reasons += [
+        f"optimization.variables: {variable.path} is a designed inclination (a nonlinear map "
+        "to the rotation), which its derivatives do not cover"
+        for variable in space.variables
+        if variable.rotation is not None
+    ]
+    owner = _owners(MountLayout.of(problem, system.topology, system.parameters))
+    for scalar, index in space.layout.linear:
+        name = space.layout.names[scalar]
+        mount, offset = owner.get(int(index), (None, None))
+        element = None if mount is None else problem.mounts[mount]
+        plain = isinstance(element, Mount) and element.attachment_stiffness is None
+        if not plain or offset not in (*range(FIELDS), LOSS_FACTOR):
+            reasons.append(
+                f"optimization.variables: {name}: it designs the positions, stiffnesses and "
+                "loss factors of mounts without an attachment alone"
+            )
+    reasons += [
+        f"optimization.{c.section}.{c.key}: tracks other bodies' modes "
+        f"({', '.join(c.tracked_modes())}); it tracks the powertrain's alone"
+        for c in criteria
+        if c.tracked_modes()
+    ]
+    reasons += [
+        f"optimization.{c.section}.{c.key}: brings NLP variables of its own (such as responses "
+        "held by their residuals); it takes those of body_response alone"
+        for c in criteria
+        if brings_variables(c) and not isinstance(c, TAKES_VARIABLES)
+    ]
+    if setup.tracking.frame is not Frame.VEHICLE:
+        reasons.append(
+            f"optimization.frame: {setup.tracking.frame.value}: it measures the decoupling "
+            "rates in the vehicle frame alone"
+        )
+    return reasons
+
+
+# The criteria with NLP variables of their own that the reduced transcription takes: their
+# derivatives through it are checked against differences (tests/test_reduced.py).
+TAKES_VARIABLES: tuple[type[Criterion], ...] = (BodyResponse,)
+
+
+def brings_variables(criterion: Criterion) -> bool:
+    """Whether a criterion adds NLP variables of its own: each that does gives their starting
+    values, so it overrides `Criterion.initial`."""
+    return type(criterion).initial is not Criterion.initial
 
 
 @dataclass
@@ -230,6 +300,11 @@ class _First:
     d_constraints_z: np.ndarray  # (ng, nz)
 
 
+def _design_indices(structure: Structure) -> np.ndarray:
+    """The parameter each design scalar sets (a design of parameters alone, in order)."""
+    return np.array([index for _, index in structure.design.linear], int)
+
+
 class Evaluator:
     """The numeric side of one structure's reduced NLP: the eigenpairs, their tracking and
     the exact derivatives, at points (y, p). It keeps the tracked shapes it follows."""
@@ -238,17 +313,21 @@ class Evaluator:
         self,
         structure: Structure,
         system: ca.Function,
-        layout: Layout,
+        layout: MountLayout,
         design_map: _DesignMap,
         outer: dict[str, ca.Function],
         parameters: dict[str, slice],
         n_y: int,
     ) -> None:
-        self.n, self.m, self.nd = structure.n_dofs, len(structure.tracking), len(structure.design)
+        self.n, self.m, self.nd = (
+            structure.n_dofs,
+            len(structure.tracking),
+            len(structure.design.names),
+        )
         self.ny, self.nz = n_y, self.m + self.n * self.m
         self.rows = np.array(structure.tracking.rows, int)
         self.fixed = np.array(structure.fixed, int)
-        self.design = np.array(structure.design, int)
+        self.design = _design_indices(structure)
         self.parameter_count = structure.parameter_count
         self.segments = parameters
         self.layout, self.map = layout, design_map
@@ -257,12 +336,12 @@ class Evaluator:
         self._first = Buffered(outer["first"])
         self._hessian = Buffered(outer["hessian"])
         designed = design_map.mounts
-        self._mount_parameters = layout.mount_parameters[designed]  # (E, 16)
-        self._mount_cgs = layout.mount_cgs[designed]  # (E, 2, 3)
-        coordinates = layout.mount_coordinates[designed]  # (E, 12)
+        self._mount_parameters = layout.parameters[designed]  # (E, 16)
+        self._mount_cgs = layout.cgs[designed]  # (E, 2, 3)
+        coordinates = layout.coordinates[designed]  # (E, 12)
         self._coordinates = coordinates
         count = len(designed)
-        self._deflection = Buffered(element_deflection().map(count)) if count else None
+        self._deflection = Buffered(mount_deflection().map(count)) if count else None
         self._scatter_first, self._scatter_second = self._scatters(coordinates)
         self._reference: np.ndarray | None = None
         self._begun: bytes | None = None
@@ -560,10 +639,12 @@ TEMPLATES: StructureCache[ReducedTemplate] = StructureCache(size=64)
 
 
 def template(
-    structure: Structure, function: ca.Function, parameter_names: tuple[str, ...], layout: Layout
+    structure: Structure, function: ca.Function, layout: MountLayout, dynamic: Dynamic
 ) -> ReducedTemplate:
-    """The reduced NLP of a structure, built once per process (every number is in p)."""
-    return TEMPLATES.get(structure, lambda: _build(structure, function, parameter_names, layout))
+    """The reduced NLP of a structure, built once per process (every number is in p).
+    `function` is the system's `p -> (M, K, D, ...)`, `dynamic()` its element Functions (for
+    the criteria that take the elements' forces)."""
+    return TEMPLATES.get(structure, lambda: _build(structure, function, layout, dynamic))
 
 
 def _outer(y: ca.SX, p: ca.SX, z: ca.SX, objective: ca.SX, g: ca.SX, outputs: dict) -> dict:
@@ -590,22 +671,40 @@ def _outer(y: ca.SX, p: ca.SX, z: ca.SX, objective: ca.SX, g: ca.SX, outputs: di
     }
 
 
-def _build(
-    structure: Structure, function: ca.Function, parameter_names: tuple[str, ...], layout: Layout
-) -> ReducedTemplate:
+def _symbolic_model(
+    structure: Structure, function: ca.Function, dynamic: Dynamic, core: dict, design: ca.SX
+) -> SymbolicModel:
+    """What criteria see: the model on the design, and the tracked modes as symbols (the
+    frequencies in Hz and the mass-normalized shapes, whose values the evaluator gives)."""
     n, tracking = structure.n_dofs, structure.tracking
     m = len(tracking)
-    design_map = _DesignMap.of(layout, structure.design, parameter_names)
-    core = {name: ca.SX.sym(name, size) for name, size in core_sizes(structure)}
-    design = ca.SX.sym("x", len(structure.design))
     frequencies, shapes = ca.SX.sym("f", m), ca.SX.sym("phi", n, m)
-    matrices = function(model_parameters(structure, core, design))
-    momentum = matrices[0] @ shapes
-    energy = ca.vertcat(*[shapes[r, j] * momentum[r, j] for j, r in enumerate(tracking.rows)])
-    model = model_of(structure, core, design, matrices, frequencies, shapes, energy)
-    blocks = Blocks(
-        variables=[Block("design", design, tuple(parameter_names[i] for i in structure.design))]
+    p = model_parameters(structure, core, design)
+    system = function(p)
+    phis = [shapes[:, j] for j in range(m)]
+    energy = energies(structure, core, phis, [system[0] @ phi for phi in phis])
+    return model_of(
+        structure,
+        core,
+        design,
+        p,
+        system,
+        (frequencies, shapes, energy),
+        other_frequencies=ca.SX(0, 1),
+        element_terms=symbolic_elements(structure, dynamic, p),
     )
+
+
+def _build(
+    structure: Structure, function: ca.Function, layout: MountLayout, dynamic: Dynamic
+) -> ReducedTemplate:
+    n, m = structure.n_dofs, len(structure.tracking)
+    design_map = _DesignMap.of(layout, _design_indices(structure))
+    core = {name: ca.SX.sym(name, size) for name, size in core_sizes(structure)}
+    design = ca.SX.sym("x", len(structure.design.names))
+    model = _symbolic_model(structure, function, dynamic, core, design)
+    frequencies, shapes = model.frequencies, model.shapes
+    blocks = Blocks(variables=[Block("design", design, structure.design.names)])
     gathered = gather(structure, model, blocks)
     parameters = [
         *((name, core[name]) for name, _ in core_sizes(structure)),
@@ -820,8 +919,11 @@ class ReducedSpace(Transcribed):
         return self._with_reference(self.nlp.with_start(x0), shapes)
 
     def continued(self, x: np.ndarray) -> Nlp:
-        """From an NLP point of the last solve: the slots follow the modes that one followed."""
-        return self._with_reference(self.nlp.with_start(x), self._point(x, None).tracked)
+        """From an NLP point (another solve's solution): the slots start from the modes that the
+        assignment rule gives at its design, as at a verified optimum they are the solve's."""
+        design = np.asarray(x, float)[self.template.variables["design"]]
+        _, shapes = self.warm_start(design)
+        return self._with_reference(self.nlp.with_start(x), shapes)
 
 
 def transcribe(setup: Setup, criteria: Sequence[Criterion]) -> ReducedSpace:
@@ -829,7 +931,9 @@ def transcribe(setup: Setup, criteria: Sequence[Criterion]) -> ReducedSpace:
     criteria = in_registry_order(criteria)
     structure = structure_of(setup, criteria)
     system = setup.system
-    built = template(structure, system.function, system.parameters.names, system.layout)
+    layout = MountLayout.of(setup.problem, system.topology, system.parameters)
+    dynamic = lambda: (system.dynamic_function, system.element_function)  # noqa: E731
+    built = template(structure, system.function, layout, dynamic)
     nlp = numbers(setup, criteria, built.template, core_values(setup, structure))
     transcription = ReducedSpace(setup, criteria, structure, nlp, evaluator=built.evaluator)
     start = setup.space.normalized(setup.space.initial)

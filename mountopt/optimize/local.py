@@ -1,4 +1,4 @@
-"""Prepare, solve and verify an optimization; multi-start; the Pareto front.
+"""Prepare, solve and verify one local optimization.
 
 `prepare` builds everything up to the NLP (system, design space, tracking, the criteria's
 setup and the transcription) so that a caller may inspect or export it; `solve` runs the
@@ -6,44 +6,49 @@ solver from a warm start and verifies the result with the numeric modal analysis
 no NLP variable. The frequencies and rates reported are the verified ones.
 
 What a solve establishes is a *local* optimum: the solver's KKT test, and a re-analysis that
-agrees with the NLP's eigenpairs and finds every constraint met. Nothing here claims more.
+agrees with the NLP's eigenpairs and finds every constraint met. Nothing here claims more;
+`search` looks for the best of many.
 """
 
 from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from . import solvers
-from .analysis.tracked import DesignAnalysis, ModeReport, Tracking, analyse_design
-from .cache import DISK, StructureCache, clear_all, clear_everything
-from .criteria import BodyResponse, Check, Decoupling, Section
-from .criteria.base import Setup
-from .design import DesignSpace, design_space
-from .errors import InputError
-from .model import System, build_system
-from .problem import Optimization, Problem
-from .solvers import Status
-from .transcription import full_space, reduced
-from .transcription.common import Kind
-from .transcription.nlp import Nlp
+from .. import solvers
+from ..active import ActiveConstraint, active_constraints
+from ..analysis.dynamic_modes import StiffnessEvaluation
+from ..analysis.modal import body_modes, mode_labels
+from ..analysis.tracked import DesignAnalysis, ModeReport, Tracking, analyse_design
+from ..cache import DISK, StructureCache, clear_all, clear_everything
+from ..criteria import BodyResponse, Check, Decoupling, Section
+from ..criteria.base import Setup
+from ..design import DesignSpace, design_space
+from ..errors import InputError
+from ..model import System, build_system
+from ..problem import Optimization, Problem
+from ..solvers import Status
+from ..transcription import full_space, reduced
+from ..transcription.common import Kind
+from ..transcription.nlp import Nlp
+
+if TYPE_CHECKING:
+    from .multistart import SearchSummary
 
 AGREEMENT_TOLERANCE = 1e-6  # NLP eigenpairs vs. the numeric analysis (Hz relative; rates)
 VIOLATION_TOLERANCE = 1e-6  # in each criterion's unit; fraction of range for design bounds
 EPSILON = "body_response.epsilon"  # the Pareto front's bound on F2 / F2_0
-# The front's last bound sits this far (relative) above the least F2: at the least F2 exactly,
-# the feasible set is one point and its constraint is degenerate, where SQP steps stall.
-LAST_MARGIN = 1e-6
 # The transcription when neither the caller nor the file chooses one, and the solver of each
 # when none is named: the fastest by measurement (results/bench.md): exact-Hessian SQP on the
-# design alone; IPOPT where the eigenpairs are variables.
+# design alone; IPOPT where the eigenpairs are variables. A problem that the reduced
+# transcription does not take (`reduced.unsupported`) falls back to the full one.
 DEFAULT_TRANSCRIPTION = Kind.REDUCED
-DEFAULT_SOLVERS = {Kind.FULL: "ipopt", Kind.REDUCED: "sqp"}
+DEFAULT_SOLVERS = {kind: solvers.default_solver(kind.value) for kind in Kind}
 Transcription = full_space.FullSpace | reduced.ReducedSpace
 
 
@@ -54,6 +59,8 @@ class DesignReport:
     modes: tuple[ModeReport, ...]
     checks: tuple[Check, ...]
     violation: float  # the largest violation of a constraint, in its unit
+    stiffness: StiffnessEvaluation = field(default_factory=StiffnessEvaluation)  # of the modes
+    others: tuple[ModeReport, ...] = ()  # other bodies' modes that criteria track
 
     def check(self, key: str) -> Check | None:
         return next((c for c in self.checks if c.key == key), None)
@@ -89,10 +96,16 @@ class Solution:
     initial: DesignReport
     optimal: DesignReport
     max_violation: float
-    starts: int = 1
-    start_objectives: tuple[float | None, ...] = ()
+    search: SearchSummary | None = None  # how the search found it; None: one local solve
     x: np.ndarray | None = field(default=None, repr=False)
+    active: tuple[ActiveConstraint, ...] = ()  # at a verified optimum: what holds it back
     transcription: str = Kind.FULL.value  # the transcription the solver ran
+    fallback: str = ""  # why the default reduced transcription gave way to the full one
+
+    @property
+    def starts(self) -> int:
+        """The local solves behind this solution."""
+        return 1 if self.search is None else self.search.starts
 
 
 @dataclass(frozen=True)
@@ -105,16 +118,76 @@ class Prepared:
     transcription: Transcription
     initial: DesignReport
     build_s: float
+    fallback: str = ""  # why the default reduced transcription gave way to the full one
 
     @property
     def tracking(self) -> Tracking:
         return self.setup.tracking
 
 
-def _settings(problem: Problem, solver: str | None) -> Optimization:
+def settings_of(problem: Problem, solver: str | None) -> Optimization:
     if problem.optimization is None:
         raise InputError([f"{problem.source or 'problem'}: the file has no `optimization` block"])
     return problem.optimization.with_solver(solver)
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A transcription as asked for: the caller's or the file's (`explicit`, with the field
+    or flag that asked), or the default."""
+
+    kind: Kind
+    explicit: bool
+    field: str
+
+
+def choose_transcription(settings: Optimization, chosen: str | None = None) -> Choice:
+    """`chosen` (the caller's transcription: the CLI flag), else the file's, else the
+    default; an unknown name is an error naming the field."""
+    asked = chosen or settings.solver.transcription
+    field = "transcription" if chosen else "optimization.solver.transcription"  # CLI: the flag
+    try:
+        kind = DEFAULT_TRANSCRIPTION if asked is None else Kind(asked)
+    except ValueError:
+        known = ", ".join(k.value for k in Kind)
+        raise InputError([f"{field}: unknown '{asked}' (known: {known})"]) from None
+    return Choice(kind, asked is not None, field)
+
+
+def _refusals(choice: Choice, settings: Optimization, setup: Setup | None) -> list[str]:
+    """Why the reduced transcription cannot run these settings (a solver without its
+    derivative interface) or this problem (`reduced.unsupported`; needs the setup)."""
+    name = settings.solver.name or DEFAULT_SOLVERS[choice.kind]
+    plugin, _ = solvers.resolve(name, settings.solver.options, "optimization.solver.name")
+    reasons = []
+    if not reduced.supported(plugin):
+        runs = ", ".join(reduced.PLUGIN_OPTIONS)
+        reasons.append(f"optimization.solver.name: {name} (it runs with {runs})")
+    if setup is not None:
+        reasons += reduced.unsupported(setup, settings.criteria)
+    return reasons
+
+
+def _with_transcription(settings: Optimization, kind: Kind) -> Optimization:
+    """The settings with their transcription fixed and, if none is named, its solver."""
+    solver = settings.solver
+    name = solver.name or DEFAULT_SOLVERS[kind]
+    return replace(settings, solver=replace(solver, name=name, transcription=kind.value))
+
+
+def _settle(choice: Choice, settings: Optimization, setup: Setup) -> tuple[Optimization, str]:
+    """The settings with the transcription that runs and why the default gave way, if it did:
+    an explicit reduced transcription it cannot run is an error naming its field."""
+    kind, note = choice.kind, ""
+    if kind is Kind.REDUCED:
+        reasons = _refusals(choice, settings, setup)
+        if reasons and choice.explicit:
+            raise InputError(
+                [f"{choice.field}: the reduced transcription cannot take {r}" for r in reasons]
+            )
+        if reasons:
+            kind, note = Kind.FULL, "; ".join(reasons)
+    return _with_transcription(settings, kind), note
 
 
 def _pareto_settings(settings: Optimization) -> Optimization:
@@ -136,47 +209,24 @@ def report(setup: Setup, analysis: DesignAnalysis) -> DesignReport:
     """Every criterion checked at an analysed design."""
     checks = tuple(c.check(analysis, setup) for c in setup.settings.criteria)
     violation = max((c.violation for c in checks if c.section is Section.CONSTRAINT), default=0.0)
-    return DesignReport(analysis.modes, checks, violation)
+    return DesignReport(
+        analysis.modes, checks, violation, analysis.modal.stiffness, others=analysis.others
+    )
 
 
 def assess(
-    prepared: Prepared, design: np.ndarray, shapes: np.ndarray | None = None
+    prepared: Prepared,
+    design: np.ndarray,
+    shapes: np.ndarray | None = None,
+    frequencies: np.ndarray | None = None,
 ) -> tuple[DesignReport, DesignAnalysis]:
     """The numeric analysis of a normalized design (clipped to its bounds), with each tracked
-    slot's mode: by the assignment rule, or with the NLP's `shapes`, by MAC against them."""
+    slot's mode: by the assignment rule, or with the NLP's `shapes`, by MAC against them (and
+    with frequency-dependent elements, from the NLP's `frequencies`)."""
     setup = prepared.setup
     p = setup.space.parameters(np.clip(design, 0.0, 1.0), setup.system.parameters.nominal)
-    analysis = analyse_design(setup.system, p, setup.tracking, shapes)
+    analysis = analyse_design(setup.system, p, setup.tracking, shapes, frequencies)
     return report(setup, analysis), analysis
-
-
-def resolve_settings(settings: Optimization, chosen: str | None = None) -> Optimization:
-    """The settings with their transcription and solver fixed: `chosen` (the caller's
-    transcription), else the file's, else the default; a solver left unnamed is that
-    transcription's default. The default transcription gives way to the full one for a solver
-    that cannot take the reduced one's derivatives; an explicit choice it cannot run is an
-    error naming the field."""
-    solver = settings.solver
-    asked = chosen or solver.transcription
-    field = "transcription" if chosen else "optimization.solver.transcription"  # CLI: the flag
-    try:
-        kind = DEFAULT_TRANSCRIPTION if asked is None else Kind(asked)
-    except ValueError:
-        known = ", ".join(k.value for k in Kind)
-        raise InputError([f"{field}: unknown '{asked}' (known: {known})"]) from None
-    name = solver.name or DEFAULT_SOLVERS[kind]
-    plugin, _ = solvers.resolve(name, solver.options, "optimization.solver.name")
-    if kind is Kind.REDUCED and not reduced.supported(plugin):
-        if asked is not None:
-            supported = ", ".join(reduced.PLUGIN_OPTIONS)
-            raise InputError(
-                [
-                    f"{field}: the reduced transcription runs with {supported}, not {name}; "
-                    "use the full one"
-                ]
-            )
-        kind = Kind.FULL
-    return replace(settings, solver=replace(solver, name=name, transcription=kind.value))
 
 
 def prepare(
@@ -192,19 +242,22 @@ def prepare(
     `design` (normalized) sets the start whose frequency order the separation pairs take.
     `bound_response` makes the epsilon-constraint NLP of the Pareto front: minimize F1 with
     F2 / F2_0 <= epsilon, a parameter. `transcription` ("full" or "reduced") overrides the
-    file's `optimization.solver.transcription` and the default.
+    file's `optimization.solver.transcription` and the default (reduced, where the problem
+    allows it: else full, and `Prepared.fallback` says why).
     """
     start = time.perf_counter()
-    settings = _settings(problem, solver)
+    settings = settings_of(problem, solver)
     if bound_response:
         settings = _pareto_settings(settings)
     if mode_order:
         settings = replace(settings, mode_order=tuple(mode_order))
-    settings = resolve_settings(settings, transcription)
-    kind = Kind(settings.solver.transcription)
+    choice = choose_transcription(settings, transcription)
+    if settings.solver.name is not None:
+        solvers.resolve(settings.solver.name, settings.solver.options, "optimization.solver.name")
     system = build_system(problem, settings.variant)
     space = design_space(settings.variables, system.parameters)
-    tracking = Tracking.of(system, problem.powertrain)
+    others = tuple(label for c in settings.criteria for label in c.tracked_modes())
+    tracking = Tracking.of(system, problem.powertrain, settings.frame, others)
     nominal = system.parameters.nominal
     initial = analyse_design(
         system, space.parameters(space.normalized(space.initial), nominal), tracking
@@ -215,8 +268,10 @@ def prepare(
         else analyse_design(system, space.parameters(design, nominal), tracking)
     )
     order = tuple(int(j) for j in np.argsort(at_start.frequencies_hz, kind="stable"))
-    setup = Setup(problem, system, space, settings, tracking, order, initial)
-    module = reduced if kind is Kind.REDUCED else full_space
+    setup = Setup(problem, system, space, settings, tracking, order, initial, start=at_start)
+    settings, fallback = _settle(choice, settings, setup)
+    setup = replace(setup, settings=settings)
+    module = reduced if settings.solver.transcription == Kind.REDUCED else full_space
     return Prepared(
         problem,
         settings,
@@ -226,6 +281,7 @@ def prepare(
         module.transcribe(setup, settings.criteria),
         report(setup, initial),
         time.perf_counter() - start,
+        fallback,
     )
 
 
@@ -264,21 +320,41 @@ def clear_caches(memory_only: bool = False) -> None:
 def _disagreements(
     report: DesignReport, indices: list[int], frequencies: np.ndarray, rates: np.ndarray
 ) -> list[str]:
+    """Where the NLP's eigenpairs (every slot's frequency, the powertrain's rates) and the
+    numeric analysis disagree."""
     problems = []
     if len(set(indices)) < len(indices):
         problems.append("two tracked eigenpairs converged to the same mode")
-    for mode, frequency, rate in zip(report.modes, frequencies, rates, strict=True):
+    slots = (*report.modes, *report.others)
+    rates = np.r_[rates, np.full(len(report.others), np.nan)]
+    for mode, frequency, rate in zip(slots, frequencies, rates, strict=True):
         if abs(mode.frequency_hz - frequency) > AGREEMENT_TOLERANCE * max(1.0, frequency):
             problems.append(
                 f"mode {mode.direction}: the NLP's {frequency:.7f} Hz is not the "
                 f"analysis' {mode.frequency_hz:.7f} Hz"
             )
-        elif abs(mode.decoupling - rate) > AGREEMENT_TOLERANCE:
+        elif np.isfinite(rate) and abs(mode.decoupling - rate) > AGREEMENT_TOLERANCE:
             problems.append(
                 f"mode {mode.direction}: the NLP's rate {rate:.7f} is not the "
                 f"analysis' {mode.decoupling:.7f}"
             )
     return problems
+
+
+def _relabelled(analysis: DesignAnalysis) -> list[str]:
+    """Slots whose mode the labelling rule gives another direction: the per-mode criteria
+    (and every other command) would then speak of different modes than the NLP did."""
+    rule = {t.mode_index: t.direction for t in body_modes(analysis.modal, analysis.tracking.body)}
+    if analysis.others:
+        modal = analysis.modal
+        rows = mode_labels(modal.energy, modal.dof_labels, analysis.tracking.body)
+        rule |= {mode.index: modal.dof_labels[rows[mode.index]] for mode in analysis.others}
+    return [
+        f"the NLP's mode {mode.direction} ({mode.frequency_hz:.4f} Hz) is the mode the labelling "
+        f"rule calls {rule[mode.index]}"
+        for mode in (*analysis.modes, *analysis.others)
+        if mode.index in rule and rule[mode.index] != mode.direction
+    ]
 
 
 def _hints(settings: Optimization, modes: int) -> list[str]:
@@ -306,9 +382,10 @@ def verify(
         )
         return _solution(prepared, run, design, prepared.initial, build_s, run.status, message)
     design, frequencies, shapes = transcription.unpack(run.x, nlp.p0)
-    verified, analysis = assess(prepared, design, shapes)
+    verified, analysis = assess(prepared, design, shapes, frequencies)
     rates = transcription.rates(nlp, run.x)
-    problems = _disagreements(verified, analysis.indices, frequencies, rates)
+    problems = _disagreements(verified, analysis.slot_indices, frequencies, rates)
+    problems += _relabelled(analysis) if not problems else []
     bound_violation = float(np.max(np.maximum(-design, design - 1.0), initial=0.0))
     violation = max(verified.violation, bound_violation)
     if violation > VIOLATION_TOLERANCE:
@@ -319,8 +396,11 @@ def verify(
     if problems:
         message = f"{run.return_status}; verification: " + "; ".join(problems)
     if status is not Status.OPTIMAL:
-        message = "; ".join([message, *_hints(prepared.settings, len(frequencies))])
-    return _solution(prepared, run, design, verified, build_s, status, message, violation)
+        message = "; ".join([message, *_hints(prepared.settings, len(prepared.tracking))])
+    solution = _solution(prepared, run, design, verified, build_s, status, message, violation)
+    if status is Status.OPTIMAL:
+        solution = replace(solution, active=active_constraints(transcription, run))
+    return solution
 
 
 def _solution(
@@ -355,6 +435,7 @@ def _solution(
         max_violation=verified.violation if violation is None else violation,
         x=run.x,
         transcription=prepared.settings.solver.transcription,
+        fallback=prepared.fallback,
     )
 
 
@@ -410,57 +491,6 @@ def _run(prepared: Prepared, solver: ca.Function, nlp: Nlp) -> solvers.SolverRun
     return solvers.run(solver, prepared.settings.solver.name, nlp.solver_arguments())
 
 
-def _better(candidate: Solution, best: Solution | None) -> bool:
-    if best is None:
-        return True
-    if candidate.status.rank != best.status.rank:
-        return candidate.status.rank < best.status.rank
-    return (candidate.optimal.decoupling, candidate.objective or np.inf) < (
-        best.optimal.decoupling,
-        best.objective or np.inf,
-    )
-
-
-def multi_start(
-    problem: Problem,
-    starts: int = 0,
-    seed: int = 0,
-    solver: str | None = None,
-    progress: Callable[[Iterable], Iterable] | None = None,
-    transcription: str | None = None,
-    prepared: Prepared | None = None,
-) -> Solution:
-    """The nominal start plus `starts` seeded random designs inside the bounds; the best
-    verified solution wins. Each start takes the separation pairs of its own frequency order,
-    unless the file fixes one. A solver is built once per structure and then reused.
-    `prepared` is `prepare(problem, solver, transcription=transcription)` if the caller has
-    it (the nominal start's)."""
-    base = prepared or prepare(problem, solver, transcription=transcription)
-    transcription = base.settings.solver.transcription
-    rng = np.random.default_rng(seed)
-    designs = [base.space.normalized(base.space.initial)]
-    designs += [rng.uniform(0.0, 1.0, base.space.size) for _ in range(starts)]
-    best, objectives, wall, build = None, [], 0.0, base.build_s
-    for design in (progress or (lambda items: items))(designs):
-        start = (
-            base
-            if design is designs[0]
-            else prepare(problem, solver, design=design, transcription=transcription)
-        )
-        begin = time.perf_counter()
-        nlp_solver = create_solver(start)
-        build += time.perf_counter() - begin + (0.0 if start is base else start.build_s)
-        solution = solve(start, design, nlp_solver)
-        wall += solution.wall_s
-        objectives.append(solution.objective if solution.status is Status.OPTIMAL else None)
-        if _better(solution, best):
-            best = solution
-    assert best is not None
-    return replace(
-        best, starts=len(designs), start_objectives=tuple(objectives), wall_s=wall, build_s=build
-    )
-
-
 def failed_solution(
     problem: Problem,
     solver: str | None,
@@ -474,51 +504,3 @@ def failed_solution(
         Status.FAILED, prepared.settings.solver.name, "crashed", 0, 0.0, None, None, message
     )
     return verify(prepared, run, prepared.build_s)
-
-
-@dataclass(frozen=True)
-class ParetoFront:
-    """F1-F2 trade-off points, from min F1 (no bound on F2) down to min F2."""
-
-    epsilons: tuple[float, ...]  # bounds on F2 / F2_0; inf for the first point
-    points: tuple[Solution, ...]
-    response_scale_mm: float  # F2_0
-
-
-def pareto_front(
-    problem: Problem,
-    points: int = 9,
-    solver: str | None = None,
-    progress: Callable[[Iterable], Iterable] | None = None,
-    transcription: str | None = None,
-    front: Prepared | None = None,
-) -> ParetoFront:
-    """The epsilon-constraint method: min F1 s.t. F2 / F2_0 <= epsilon, for epsilon evenly
-    spaced between the F2 of the min-F1 design and the least F2 (the last 1e-6 above it),
-    each solve warm-started from the one before. `front` is `prepare(problem, solver,
-    bound_response=True, transcription=transcription)` if the caller has it."""
-    front = front or prepare(problem, solver, bound_response=True, transcription=transcription)
-    transcription = front.settings.solver.transcription
-    nlp_solver = create_solver(front)
-    settings = _settings(problem, solver)
-    response = settings.criterion(BodyResponse)
-    f2_settings = settings.with_criterion(Decoupling(0.0)).with_criterion(
-        replace(response, weight=1.0)
-    )
-    minimum = solve(
-        prepare(replace(problem, optimization=f2_settings), solver, transcription=transcription)
-    )
-    scale_mm = front.initial.body_response_mm
-    first = solve(front, solver=nlp_solver)
-    if first.optimal.body_response_mm is None or minimum.optimal.body_response_mm is None:
-        raise InputError(["optimization.objective.body_response: no body response to bound"])
-    high = first.optimal.body_response_mm / scale_mm
-    low = minimum.optimal.body_response_mm / scale_mm
-    epsilons = [np.inf, *np.linspace(high, low * (1 + LAST_MARGIN), max(points - 1, 1) + 1)[1:]]
-    solutions, x = [first], first.x
-    for epsilon in (progress or (lambda items: items))(epsilons[1:]):
-        solution = solve(front, solver=nlp_solver, x0=x, parameter=float(epsilon))
-        if solution.status is Status.OPTIMAL:
-            x = solution.x
-        solutions.append(solution)
-    return ParetoFront(tuple(float(e) for e in epsilons), tuple(solutions), scale_mm)
