@@ -267,17 +267,23 @@ class System:
     function: ca.Function
     _reduced: dict = field(default_factory=dict, repr=False, compare=False)
 
-    def reduced(self, varying: tuple[int, ...], values: np.ndarray) -> ca.Function:
-        """M and K as a function of the `varying` parameters alone, the others fixed at
-        `values`: CasADi folds the fixed ones into constants. Cached."""
-        key = (varying, np.asarray(values, float).tobytes())
+    def reduced(
+        self, varying: tuple[int, ...], values: np.ndarray, outputs: tuple[str, ...] = ("M", "K")
+    ) -> ca.Function:
+        """The `outputs` of `function` (default M and K) as a function of the `varying`
+        parameters alone, the others fixed at `values`: CasADi folds the fixed ones into
+        constants. Cached."""
+        fixed = np.array(values, float)
+        fixed[list(varying)] = 0.0  # symbols there: their values do not matter
+        key = (varying, fixed.tobytes(), outputs)
         if key not in self._reduced:
             symbols = ca.SX.sym("q", len(varying))
-            full = ca.SX(ca.DM(np.asarray(values, float)))
+            full = ca.SX(ca.DM(fixed))
             for k, index in enumerate(varying):
                 full[index] = symbols[k]
-            mass, stiffness = self.function(full)[:2]
-            self._reduced[key] = ca.Function("reduced_mk", [symbols], [mass, stiffness])
+            evaluated = self.function(p=full)
+            chosen = [evaluated[name] for name in outputs]
+            self._reduced[key] = ca.Function("reduced", [symbols], chosen)
         return self._reduced[key]
 
     @property

@@ -7,6 +7,7 @@ about the file format or its units (mm, N/mm, deg).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from enum import StrEnum
 from typing import TypeVar
 
 import numpy as np
@@ -145,6 +146,7 @@ class Problem:
     stiffness_ratio: float = 1.0  # dynamic / static, for mounts without static_stiffness
     load_cases: tuple[LoadCase, ...] = ()
     limits: Limits = field(default_factory=lambda: Limits())
+    tolerances: Tolerances | None = None  # of the parts as built (see `tolerances`)
 
     @property
     def body_names(self) -> tuple[str, ...]:
@@ -320,6 +322,49 @@ class SearchSettings:
     time_s: float = 60.0  # safety cap on the whole search (s)
 
 
+# --- tolerances of the parts, and robust design against them -------------------------------
+
+
+class Distribution(StrEnum):
+    """How a toleranced value scatters within its tolerance +-t."""
+
+    UNIFORM = "uniform"  # uniform on [-t, t]
+    NORMAL = "normal"  # normal with 3 sigma = t
+
+
+Tolerance3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """The `tolerances` block in SI: per element (in the order of `Problem.mounts`), the
+    relative stiffness tolerance along u, v, w (0.1 for +-10 %) and the position tolerance
+    along x, y, z (m)."""
+
+    stiffness: tuple[Tolerance3, ...]
+    position: tuple[Tolerance3, ...]
+    distribution: Distribution = Distribution.UNIFORM
+
+
+class RobustMethod(StrEnum):
+    """The first-order robust form of each constraint `lo <= g <= hi` (delta the tolerances,
+    each normalized to its half-width, so |delta_i| <= 1)."""
+
+    WORST_CASE = "worst_case"  # lo <= g -+ sum_i |dg/ddelta_i| <= hi: the linearized box
+    SIGMA = "sigma"  # lo <= g -+ k sigma_g <= hi, sigma_g^2 = sum_i (dg/ddelta_i sigma_i)^2
+
+
+@dataclass(frozen=True)
+class RobustSettings:
+    """The `optimization.robust` block: every constraint in force in its robust form against
+    the problem's `tolerances`, and the Monte Carlo check of the optimum."""
+
+    method: RobustMethod = RobustMethod.WORST_CASE
+    k: float = 3.0  # sigma: the number of standard deviations
+    samples: int = 10_000  # the Monte Carlo check of the optimum (0: none)
+    seed: int = 0
+
+
 C = TypeVar("C")
 
 
@@ -338,6 +383,7 @@ class Optimization:
     mode_order: tuple[str, ...] | None = None  # tracked directions, ascending in frequency
     solver: SolverSettings = SolverSettings()
     search: SearchSettings = SearchSettings()
+    robust: RobustSettings | None = None  # None: the nominal problem
 
     def criterion(self, kind: type[C]) -> C | None:
         """The criterion of class `kind` in force, or None."""

@@ -244,15 +244,23 @@ def batch_matrices(system: System, parameters: np.ndarray) -> tuple[np.ndarray, 
     Only the parameters that vary across the batch stay symbolic; CasADi folds the rest into
     constants, which about halves the work for a typical design study.
     """
-    varying, function = _reduced(system, parameters)
+    varying, function = reduced_function(system, parameters)
     mass, stiffness = batch_evaluate(function, parameters[:, varying])
     return mass, stiffness
 
 
-def _reduced(system: System, parameters: np.ndarray) -> tuple[np.ndarray, ca.Function]:
-    """The parameters that vary across the batch, and M, K as a function of them alone."""
-    varying = np.flatnonzero(np.any(parameters != parameters[:1], axis=0))
-    return varying, system.reduced(tuple(int(i) for i in varying), parameters[0])
+def reduced_function(
+    system: System,
+    parameters: np.ndarray,
+    varying: tuple[int, ...] | None = None,
+    outputs: tuple[str, ...] = ("M", "K"),
+) -> tuple[np.ndarray, ca.Function]:
+    """The parameters that vary across the batch (or `varying`, where the caller knows
+    them), and the system's `outputs` as a function of them alone."""
+    if varying is None:
+        differ = np.any(parameters != parameters[:1], axis=0)
+        varying = tuple(int(i) for i in np.flatnonzero(differ))
+    return np.array(varying, int), system.reduced(tuple(varying), parameters[0], outputs)
 
 
 def _standard_form(mass: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -275,16 +283,22 @@ def _batch_chunk(mass: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, n
 BATCH_CHUNK = 4096  # designs per task
 
 
-def batch_analysis(system: System, parameters: np.ndarray, threads: int = 2) -> BatchModes:
+def batch_analysis(
+    system: System,
+    parameters: np.ndarray,
+    threads: int = 2,
+    varying: tuple[int, ...] | None = None,
+) -> BatchModes:
     """Modal analyses of N parameter vectors with stacked `numpy.linalg.eigh`.
 
     `K phi = w^2 M phi` becomes the standard `(L^-1 K L^-T) y = w^2 y` with `M = L L'`. Each
     chunk of designs goes through the whole pipeline (its M and K, eigh, energy) while its
     arrays are still in cache, and numpy releases the GIL in its linear algebra, so chunks
-    run on `threads` threads: about twice the throughput of whole-batch stages.
+    run on `threads` threads: about twice the throughput of whole-batch stages. `varying`
+    names the parameters that differ between the rows (default: found from them).
     """
     parameters = np.atleast_2d(np.asarray(parameters, float))
-    varying, function = _reduced(system, parameters)
+    varying, function = reduced_function(system, parameters, varying)
     program = instructions(function)
     count, n = len(parameters), system.size
     frequencies, energy = np.empty((count, n)), np.empty((count, n, n))

@@ -14,9 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..instructions import batch_evaluate
 from ..model import System
 from ..problem import AXES, DIRECTIONS, Limit, LoadCase
-from .modal import singular_directions
+from .modal import reduced_function, singular_directions
 
 LIMIT_TOLERANCE = 1e-6  # relative: |value| <= limit (1 + tolerance) is within the limit
 
@@ -167,3 +168,38 @@ def analyse_static(
 def _cg_motion(system: System, body: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     values = [q[system.dof_index(body, d)] if (body, d) in system.dofs else 0.0 for d in DIRECTIONS]
     return np.array(values[: len(AXES)]), np.array(values[len(AXES) :])
+
+
+# --- many designs at once ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BatchStatics:
+    """The static quantities of N designs, design first: K_s (N, n, n), each element's local
+    deflection map T A (N, E, 3, n) and static stiffness along u, v, w (N, E, 3)."""
+
+    static_stiffness: np.ndarray
+    local_maps: np.ndarray
+    static_local: np.ndarray
+
+    def responses(self, loads: np.ndarray) -> np.ndarray:
+        """(N, n, C): K_s q = F for each load column of `loads` (n, C), by stacked solves."""
+        right = np.broadcast_to(loads, (len(self.static_stiffness), *loads.shape))
+        return np.linalg.solve(self.static_stiffness, right)
+
+
+STATIC_OUTPUTS = ("Ks", "local_maps", "static_local")
+
+
+def batch_statics(
+    system: System, parameters: np.ndarray, varying: tuple[int, ...] | None = None
+) -> BatchStatics:
+    """K_s, the local maps and the static stiffnesses of the rows of `parameters`: CasADi's
+    own graph of the system evaluated on arrays (`instructions.batch_evaluate`)."""
+    parameters = np.atleast_2d(np.asarray(parameters, float))
+    columns, function = reduced_function(system, parameters, varying, STATIC_OUTPUTS)
+    static, maps, local = batch_evaluate(function, parameters[:, columns])
+    count, elements = len(parameters), len(system.problem.mounts)
+    return BatchStatics(
+        static, maps.reshape(count, elements, 3, system.size), local.reshape(count, elements, 3)
+    )

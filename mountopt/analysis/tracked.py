@@ -9,6 +9,7 @@ are given, by MAC against them.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -24,6 +25,7 @@ from .modal import (
     body_modes,
     mac,
 )
+from .static import BatchStatics, batch_statics
 
 
 @dataclass(frozen=True)
@@ -133,9 +135,18 @@ class TrackedBatch:
     tracking: Tracking
     frequencies_hz: np.ndarray  # (N, m) of the tracked modes, in the tracking's order
     rates: np.ndarray  # (N, m) their decoupling rates
+    system: System | None = None  # for the static quantities, evaluated when first asked
+    varying: tuple[int, ...] | None = None  # the parameters that differ between the rows
 
     def __len__(self) -> int:
         return len(self.parameters)
+
+    @cached_property
+    def statics(self) -> BatchStatics:
+        """K_s, the local deflection maps and static stiffnesses of every design."""
+        if self.system is None:
+            raise ValueError("this batch was analysed without its system")
+        return batch_statics(self.system, self.parameters, self.varying)
 
     @property
     def orders(self) -> np.ndarray:
@@ -154,14 +165,24 @@ class TrackedBatch:
             self.tracking,
             self.frequencies_hz[rows],
             self.rates[rows],
+            self.system,
+            self.varying,
         )
 
 
-def analyse_batch(system: System, parameters: np.ndarray, tracking: Tracking) -> TrackedBatch:
-    """The modal analyses of the rows of `parameters` (`batch_analysis`), with each design's
+def analyse_batch(
+    system: System,
+    parameters: np.ndarray,
+    tracking: Tracking,
+    varying: tuple[int, ...] | None = None,
+) -> TrackedBatch:
+    """The modal analyses of the rows of `parameters` (`batch_analysis`; `varying` the
+    parameters that differ between them, where the caller knows), with each design's
     tracked modes picked out by the assignment rule (`batch_body_modes`)."""
     parameters = np.atleast_2d(np.asarray(parameters, float))
-    modes = batch_analysis(system, parameters)
+    modes = batch_analysis(system, parameters, varying=varying)
     directions, frequencies, rates = batch_body_modes(modes, tracking.body)
     columns = [directions.index(d) for d in tracking.directions]
-    return TrackedBatch(parameters, modes, tracking, frequencies[:, columns], rates[:, columns])
+    return TrackedBatch(
+        parameters, modes, tracking, frequencies[:, columns], rates[:, columns], system, varying
+    )

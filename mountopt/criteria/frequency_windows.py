@@ -19,6 +19,7 @@ from ..errors import InputError
 from ..schema.fields import vector
 from .band import Band
 from .base import (
+    BatchCheck,
     Block,
     Check,
     Conversion,
@@ -92,6 +93,11 @@ class FrequencyWindows(Criterion):
 
     def numeric(self, setup: Setup) -> Numbers:
         return Numbers(bounds={"windows": self.edges})
+
+    def batch_check(self, batch, setup: Setup) -> BatchCheck:
+        frequencies = batch.frequencies_hz[:, list(self.structure(setup))]
+        lower, upper = self.edges
+        return BatchCheck.of_margins(self, np.minimum(frequencies - lower, upper - frequencies))
 
     def check(self, analysis, setup: Setup) -> Check:
         frequencies = analysis.frequencies_hz[list(self.structure(setup))]

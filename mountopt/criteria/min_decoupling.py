@@ -19,6 +19,7 @@ from pydantic import BeforeValidator
 from ..errors import InputError
 from ..schema.fields import finite_number
 from .base import (
+    BatchCheck,
     Block,
     Check,
     Conversion,
@@ -97,6 +98,10 @@ class MinDecoupling(Criterion):
         return f"decoupling rates >= {100 * common:g} %" + (
             f" ({', '.join(others)})" if others else ""
         )
+
+    def batch_check(self, batch, setup: Setup) -> BatchCheck:
+        rates = batch.rates[:, list(self.structure(setup))]
+        return BatchCheck.of_margins(self, rates - self.values)
 
     def check(self, analysis, setup: Setup) -> Check:
         rates = analysis.rates[list(self.structure(setup))]

@@ -24,6 +24,7 @@ from ..errors import InputError
 from ..problem import LOCAL_AXES, Limit
 from ..units import MM, to_mm
 from .base import (
+    BatchCheck,
     Block,
     Check,
     Conversion,
@@ -171,6 +172,21 @@ class StaticLimits(Criterion):
             for case, q, size in zip(setup.problem.load_cases, responses.T, initial, strict=True)
         }
 
+    def batch_check(self, batch, setup: Setup) -> BatchCheck:
+        """`check` for every design: stacked solves of K_s q = F, then the same margins."""
+        statics, problem = batch.statics, setup.problem
+        responses = statics.responses(load_matrix(setup.system, problem.load_cases))
+        deflections = np.einsum("seak,skc->seac", statics.local_maps, responses)
+        forces = statics.static_local[..., None] * deflections
+        carrying = np.any(setup.system.local_deflections(batch.parameters[0])[0], axis=(1, 2))
+        limits = problem.limits
+        margins = _batch_margins(deflections, limits.deflection, carrying)
+        margins += _batch_margins(forces, limits.force, carrying)
+        if not margins:  # as `check`: nothing limited, nothing violated
+            empty = np.full(len(batch), np.nan)
+            return BatchCheck(self.key, self.section, empty, np.zeros(len(batch)))
+        return BatchCheck.of_margins(self, np.concatenate(margins, axis=1))
+
     def check(self, analysis, setup: Setup) -> Check:
         result = analyse_static(analysis.system, analysis.p)
         worst = None
@@ -189,6 +205,16 @@ class StaticLimits(Criterion):
         return Check(
             self.key, self.section, label, value, "", violation=max(0.0, -value), detail=detail
         )
+
+
+def _batch_margins(values: np.ndarray, limits: tuple[Limit, ...], carrying: np.ndarray) -> list:
+    """(N, 3 C) margins `1 - |value| / limit` of each limited element that carries load, from
+    its (N, E, 3, C) values."""
+    return [
+        (1.0 - np.abs(values[:, e]) / np.asarray(limit, float)[:, None]).reshape(len(values), -1)
+        for e, limit in enumerate(limits)
+        if limit is not None and carrying[e]
+    ]
 
 
 def _largest(values: np.ndarray) -> str:

@@ -39,6 +39,7 @@ from ..problem import DIRECTIONS
 from ..schema.fields import PositiveNumber
 from ..units import DEGREE, MM, to_mm
 from .base import (
+    BatchCheck,
     Block,
     Check,
     Conversion,
@@ -145,6 +146,14 @@ class _ElasticAxisCriterion(Criterion):
         response = self._response(setup, analysis.matrices)
         return {f"{self.key}_etra": scaled(response, setup.dof_scale[rows], size)}
 
+    def batch_axes(self, batch, setup: Setup) -> tuple[np.ndarray, np.ndarray]:
+        """u and theta (N, 3 each) of the unit crank torque at every design of the batch."""
+        rows = list(self.structure(setup))
+        stiffness = batch.statics.static_stiffness[:, rows][:, :, rows]
+        torque = np.r_[np.zeros(3), np.asarray(setup.problem.crank_axis, float)]
+        response = np.linalg.solve(stiffness, np.broadcast_to(torque, (len(batch), 6))[..., None])
+        return response[:, :3, 0], response[:, 3:, 0]
+
     def axis_of(self, matrices, setup: Setup) -> ElasticAxis:
         rows = list(self.structure(setup))
         return elastic_axis(
@@ -190,6 +199,13 @@ class TraAngle(_ElasticAxisCriterion):
             "shift": self.max_deg - scale * np.sin(limit) ** 2,  # the limit's own value there
         }
         return Numbers(data=data, bounds={"tra_angle": (-np.inf, self.max_deg)})
+
+    def batch_check(self, batch, setup: Setup) -> BatchCheck:
+        _, theta = self.batch_axes(batch, setup)
+        tra = problem_tra(setup)
+        cosine = np.abs(theta @ tra) / (np.linalg.norm(theta, axis=1) * np.linalg.norm(tra))
+        angle = np.degrees(np.arccos(np.minimum(cosine, 1.0)))
+        return BatchCheck.of_margins(self, (1.0 - angle / self.max_deg)[:, None])
 
     def check(self, analysis, setup: Setup) -> Check:
         angle = misalignment_deg(
@@ -237,6 +253,12 @@ class TraOffset(_ElasticAxisCriterion):
         scale = 1.0 / (2 * limit)  # slope 1 per mm at the limit
         data = {**self.etra_numbers(setup), "scale": scale, "shift": limit / 2}
         return Numbers(data=data, bounds={"tra_offset": (-np.inf, limit)})
+
+    def batch_check(self, batch, setup: Setup) -> BatchCheck:
+        u, theta = self.batch_axes(batch, setup)
+        offset = np.cross(theta, u) / np.einsum("si,si->s", theta, theta)[:, None]
+        distance = to_mm(np.linalg.norm(offset, axis=1))
+        return BatchCheck.of_margins(self, (1.0 - distance / float(to_mm(self.max_m)))[:, None])
 
     def check(self, analysis, setup: Setup) -> Check:
         offset = float(to_mm(np.linalg.norm(self.axis_of(analysis.matrices, setup).offset)))

@@ -22,6 +22,7 @@ from ..problem import (
     INERTIA_KEYS,
     Body,
     DesignVariable,
+    Distribution,
     Excitation,
     Limits,
     LoadCase,
@@ -30,15 +31,18 @@ from ..problem import (
     PointLoad,
     Problem,
     Reference,
+    RobustMethod,
+    RobustSettings,
     SearchSettings,
     SolverSettings,
+    Tolerances,
     Variant,
 )
 from ..units import FILE_UNITS, MM, N_PER_MM, STANDARD_GRAVITY
 from .dynamics import hydraulic_warning, mount_dynamics
 from .excitations import excitations as excitation_blocks
 from .messages import located
-from .models import OptimizationIn, OrientationIn, ProblemIn, VariableIn
+from .models import OptimizationIn, OrientationIn, ProblemIn, RobustIn, VariableIn
 
 ORTHONORMAL_TOLERANCE = 0.02  # on |T T' - I|; allows angles rounded to about a degree
 
@@ -269,6 +273,84 @@ def _limits(parsed: ProblemIn, mounts: list[Mount]) -> tuple[Limits, Problems]:
     return limits, errors
 
 
+MAX_STIFFNESS_PERCENT = 100.0  # a tolerance of 100 % would let a stiffness reach 0
+
+
+def _per_mount(
+    given: dict, names: list[str], where: tuple, scale: float, limit: float | None = None
+) -> tuple[tuple[tuple[float, float, float], ...], Problems]:
+    """Per element in file order: its own value, else `default`, else none (0); a number is
+    every axis alike. In SI (times `scale`); each value must lie below `limit` if given."""
+    errors: Problems = []
+    for key, value in given.items():
+        if key != DEFAULT_LIMIT and key not in names:
+            message = f"unknown mount '{key}' (known: {', '.join(names)}; or 'default')"
+            errors.append(((*where, key), message))
+        values = (value,) if isinstance(value, float) else value
+        if limit is not None and any(v >= limit for v in values):
+            errors.append(((*where, key), f"must be below {limit:g}, got {value}"))
+    default = given.get(DEFAULT_LIMIT, 0.0)
+    chosen = [given.get(name, default) for name in names]
+    return tuple(
+        tuple(v * scale for v in ((c,) * 3 if isinstance(c, float) else c)) for c in chosen
+    ), errors
+
+
+def _tolerances(parsed: ProblemIn, mounts: list[Mount]) -> tuple[Tolerances | None, Problems]:
+    spec = parsed.tolerances
+    if spec is None:
+        return None, []
+    names = [m.name for m in mounts]
+    stiffness, errors = _per_mount(
+        spec.stiffness_percent,
+        names,
+        ("tolerances", "stiffness_percent"),
+        0.01,
+        MAX_STIFFNESS_PERCENT,
+    )
+    position, position_errors = _per_mount(
+        spec.position_mm or {}, names, ("tolerances", "position_mm"), MM
+    )
+    errors += position_errors
+    if not errors and not any(any(t) for t in (*stiffness, *position)):
+        message = "every tolerance is 0: give stiffness_percent or position_mm"
+        errors.append((("tolerances",), message))
+    return Tolerances(stiffness, position, Distribution(spec.distribution)), errors
+
+
+def _robust(
+    spec: RobustIn | None, tolerances: Tolerances | None, mounts: list[Mount], document
+) -> tuple[RobustSettings | None, list[str]]:
+    if spec is None:
+        return None, []
+    where = ("optimization", "robust")
+    messages = []
+    if tolerances is None:
+        messages.append(
+            located(document, where, "needs the top-level `tolerances` block; the file has none")
+        )
+    dependent = [m.name for m in mounts if m.frequency_dependent]
+    if dependent:
+        messages.append(
+            located(
+                document,
+                where,
+                f"supports constant stiffness only; {', '.join(dependent)} depend(s) on frequency",
+            )
+        )
+    method = RobustMethod(spec.method)
+    if spec.k is not None and method is not RobustMethod.SIGMA:
+        messages.append(
+            located(
+                document,
+                (*where, "k"),
+                "applies to method sigma only (worst_case takes the tolerance box itself)",
+            )
+        )
+    k = 3.0 if spec.k is None else spec.k
+    return RobustSettings(method, k, spec.samples, spec.seed), messages
+
+
 def _static_warnings(parsed: ProblemIn) -> list[str]:
     warnings = []
     ratio = parsed.stiffness_ratio.dynamic_to_static
@@ -485,6 +567,7 @@ def _optimization(
     excitations: dict[str, Excitation],
     document: Document | None,
     statics: _Statics = _Statics(),
+    tolerances: Tolerances | None = None,
 ) -> tuple[Optimization | None, list[str]]:
     spec = parsed.optimization
     if spec is None:
@@ -525,6 +608,8 @@ def _optimization(
         limits=statics.limits,
     )
     criteria, criterion_messages = _criteria(spec, context)
+    robust, robust_messages = _robust(spec.robust, tolerances, mounts, document)
+    messages += robust_messages
     optimization = Optimization(
         variant=variant,
         frame=spec.frame,
@@ -533,6 +618,7 @@ def _optimization(
         mode_order=tuple(order) if order else None,
         solver=SolverSettings(spec.solver.name, dict(spec.solver.options)),
         search=SearchSettings(**spec.search.model_dump()),
+        robust=robust,
     )
     return optimization, messages + criterion_messages
 
@@ -573,11 +659,12 @@ def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | Non
         raise fail(crank_errors)
     load_cases, case_errors = _load_cases(parsed, bodies, crank)
     limits, limit_errors = _limits(parsed, mounts)
-    if excitation_errors or case_errors or limit_errors:
-        raise fail(excitation_errors + case_errors + limit_errors)
+    tolerances, tolerance_errors = _tolerances(parsed, mounts)
+    if excitation_errors or case_errors or limit_errors or tolerance_errors:
+        raise fail(excitation_errors + case_errors + limit_errors + tolerance_errors)
     statics = _Statics(crank, load_cases, limits)
     optimization, messages = _optimization(
-        parsed, mounts, bodies, variants, excitations, document, statics
+        parsed, mounts, bodies, variants, excitations, document, statics, tolerances
     )
     if messages:
         raise InputError(messages)
@@ -610,4 +697,5 @@ def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | Non
         stiffness_ratio=parsed.stiffness_ratio.dynamic_to_static,
         load_cases=load_cases,
         limits=limits,
+        tolerances=tolerances,
     )

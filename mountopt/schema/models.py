@@ -155,6 +155,16 @@ class SearchIn(StrictModel):
     time_s: PositiveNumber = _SEARCH.time_s
 
 
+class RobustIn(StrictModel):
+    """`optimization.robust`: the constraints in their first-order robust form against the
+    file's `tolerances` (see `problem.RobustSettings`)."""
+
+    method: Literal["worst_case", "sigma"] = "worst_case"
+    k: PositiveNumber | None = None  # sigma only; default 3
+    samples: Count = 10_000  # the Monte Carlo check of the optimum; 0: none
+    seed: Count = 0
+
+
 class OptimizationIn(StrictModel):
     variant: Name | None = None
     frame: Literal["vehicle", "tra", "principal"] = "vehicle"  # of the decoupling rates
@@ -163,6 +173,7 @@ class OptimizationIn(StrictModel):
     objective: ObjectiveIn = Field(default_factory=ObjectiveIn)  # type: ignore[valid-type]
     solver: SolverIn = Field(default_factory=SolverIn)
     search: SearchIn = Field(default_factory=SearchIn)
+    robust: RobustIn | None = None
 
 
 class LoadIn(StrictModel):
@@ -301,6 +312,34 @@ class LimitsIn(StrictModel):
     force_n: dict[Name, Limit3] = Field(default_factory=dict)
 
 
+# --- tolerances of the parts ---------------------------------------------------------------
+
+
+def _per_mount_form(value: Any) -> Any:
+    """One number for every element, or a mapping by mount name (and `default`) of a number
+    or [u, v, w] / [x, y, z]."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return {"default": value}
+    if isinstance(value, dict):
+        return value
+    raise ValueError(
+        f"expected a number (every element) or a mapping by mount name, got {type_name(value)}"
+    )
+
+
+PerMount = Annotated[dict[Name, NonNegativeNumber | Stiffness3], BeforeValidator(_per_mount_form)]
+
+
+class TolerancesIn(StrictModel):
+    """The tolerances of the parts as built: +- percent of each element's stiffness along u,
+    v, w, and +- mm of its position along x, y, z; uniform within them, or normal with the
+    tolerance as 3 sigma."""
+
+    stiffness_percent: PerMount = Field(default_factory=dict)
+    distribution: Literal["uniform", "normal"] = "uniform"
+    position_mm: PerMount | None = None
+
+
 class ProblemIn(StrictModel):
     name: str
     units: UnitsIn | None = None
@@ -308,6 +347,7 @@ class ProblemIn(StrictModel):
     stiffness_ratio: StiffnessRatioIn = Field(default_factory=StiffnessRatioIn)
     load_cases: dict[Name, LoadCaseIn] = Field(default_factory=dict)
     limits: LimitsIn | None = None
+    tolerances: TolerancesIn | None = None
     bodies: Annotated[dict[Name, BodyIn], Field(min_length=1)]
     mounts: Annotated[list[MountIn], Field(min_length=1)]
     variants: dict[Name, VariantIn] | None = None
