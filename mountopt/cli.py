@@ -705,6 +705,83 @@ def tra(problem: str, variant: str | None, out: str | None, as_json: bool) -> No
     _emit(output.tra_document(result), output.format_tra(result) + _wrote(written), as_json)
 
 
+scheduler_option = click.option(
+    "--scheduler",
+    help="Run the batch work on a dask.distributed cluster: `local:N` starts N worker "
+    "processes on this machine, any other value is a scheduler's address "
+    "(tcp://host:8786). Same seed, same results as without it. Needs "
+    "pip install 'mountopt[distributed]'.",
+)
+
+
+@main.command()
+@problem_argument
+@click.option(
+    "--design",
+    "design_file",
+    type=click.Path(dir_okay=False),
+    help="A problem file whose design variables' values to study, e.g. the optimized.yaml "
+    "of a solve (default: the file's initial design).",
+)
+@click.option(
+    "--samples",
+    type=click.IntRange(min=0),
+    default=10_000,
+    show_default=True,
+    help="Monte Carlo samples of the tolerances.",
+)
+@click.option(
+    "--corners",
+    "with_corners",
+    is_flag=True,
+    help="Also every corner of the tolerance box (2^k for k toleranced parameters; beyond "
+    "2^16, a seeded sample of 65536 of them).",
+)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@scheduler_option
+@out_option(
+    "robustness.json, robustness.csv and the histograms robustness_frequencies.png and "
+    "robustness_rates.png"
+)
+@json_option
+def robustness(
+    problem: str,
+    design_file: str | None,
+    samples: int,
+    with_corners: bool,
+    seed: int,
+    scheduler: str | None,
+    out: str | None,
+    as_json: bool,
+) -> None:
+    """How a design fares as built: a Monte Carlo of the file's `tolerances`.
+
+    Each sample scatters every toleranced stiffness (per element and axis) and position
+    within the file's tolerances (uniform, or normal with the tolerance as 3 sigma) about
+    the design, and checks every constraint in force of the `optimization` block with the
+    batched modal and static analysis. Prints the pass rate of each constraint and of all
+    of them together, the worst sample, and the 1st, 50th and 99th percentiles of each
+    tracked mode's frequency and decoupling rate; with --corners, the same over the corners
+    of the tolerance box. Writes the histograms of the frequencies (the band marked) and of
+    the rates.
+    """
+    from .output import robustness as output
+    from .parallel import executor
+    from .schema import load_problem
+    from .studies.robustness import robustness as robustness_study
+
+    loaded = _load(problem)
+    design = load_problem(design_file) if design_file else None  # its warnings are PROBLEM's
+    with executor(scheduler) as runner:
+        result = robustness_study(loaded, design, samples, seed, with_corners, runner)
+    written = output.write_robustness(result, _out(out, problem))
+    _emit(
+        output.robustness_document(result),
+        output.format_robustness(result) + _wrote(written),
+        as_json,
+    )
+
+
 EXPORT_FORMATS = ("nl", "casadi", "c")
 
 

@@ -82,14 +82,19 @@ class ToleranceSet:
         return rows
 
     def describe(self) -> str:
-        """`+-10 % stiffness on 21 parameters, uniform`."""
+        """`+-10 % stiffness (u, v, w of left, right, rear), uniform`."""
         parts = []
-        stiffness = [t.tolerance for t in self.parameters if t.relative]
-        position = [t.tolerance for t in self.parameters if not t.relative]
-        if stiffness:
-            parts.append(f"{_span(100 * np.array(stiffness), '%')} stiffness ({len(stiffness)})")
-        if position:
-            parts.append(f"{_span(1e3 * np.array(position), 'mm')} position ({len(position)})")
+        for relative, what, scale, unit in (
+            (True, "stiffness", 100, "%"),
+            (False, "position", 1e3, "mm"),
+        ):
+            chosen = [t for t in self.parameters if t.relative == relative]
+            if not chosen:
+                continue
+            widths = scale * np.array([t.tolerance for t in chosen])
+            axes = ", ".join(dict.fromkeys(t.label.split(".")[1] for t in chosen))
+            mounts = ", ".join(dict.fromkeys(t.label.split(".")[0] for t in chosen))
+            parts.append(f"{_span(widths, unit)} {what} ({axes} of {mounts})")
         shape = "uniform" if self.distribution is Distribution.UNIFORM else "normal, 3 sigma"
         return f"{' and '.join(parts)}, {shape}"
 

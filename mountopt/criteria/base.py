@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import casadi as ca
 import numpy as np
 
-from ..analysis.tracked import DesignAnalysis, TrackedBatch, Tracking
+from ..analysis.tracked import DesignAnalysis, TrackedBatch, Tracking, analyse_design
 from ..problem import DIRECTIONS
 
 if TYPE_CHECKING:
@@ -115,6 +115,31 @@ class Setup:
     start_order: tuple[int, ...]  # tracked slots in ascending frequency at the start design
     initial: DesignAnalysis  # the numeric analysis of the initial design
     scaled: bool = True  # False: the NLP in physical units (to measure what scaling buys)
+
+    @classmethod
+    def build(
+        cls,
+        problem: Problem,
+        settings: Optimization,
+        initial: np.ndarray | None = None,
+        start: np.ndarray | None = None,
+    ) -> Setup:
+        """The setup of a problem's optimization: its system, design space and tracking, the
+        analysis of the parameter vector `initial` (default: the file's initial design) and
+        the frequency order of `start` (default: `initial`)."""
+        from ..design import design_space
+        from ..model import build_system
+
+        system = build_system(problem, settings.variant)
+        space = design_space(settings.variables, system.parameters)
+        tracking = Tracking.of(system, problem.powertrain, settings.frame)
+        nominal = system.parameters.nominal
+        if initial is None:
+            initial = space.parameters(space.normalized(space.initial), nominal)
+        analysis = analyse_design(system, initial, tracking)
+        at_start = analysis if start is None else analyse_design(system, start, tracking)
+        order = tuple(int(j) for j in np.argsort(at_start.frequencies_hz, kind="stable"))
+        return cls(problem, system, space, settings, tracking, order, analysis)
 
     @property
     def dof_scale(self) -> np.ndarray:
@@ -294,6 +319,10 @@ class Criterion(ABC):
     section: ClassVar[Section]
     block: ClassVar[Any]  # the pydantic annotation of the block's value
     default: ClassVar[Any] = None  # the value taken when the file omits the block
+    # Why the criterion holds of the nominal design only, where it does (a rule on the
+    # part as drawn, not a property of the part as built): it then takes no robust form and
+    # no pass rate under the tolerances.
+    nominal_only: ClassVar[str] = ""
 
     @classmethod
     @abstractmethod

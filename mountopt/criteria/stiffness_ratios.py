@@ -185,6 +185,10 @@ class Structure:
 class StiffnessRatios(Criterion):
     ratios: tuple[Ratio, ...]
 
+    nominal_only: ClassVar[str] = (
+        "a rule on the part's nominal stiffnesses (what can be made), not a property of "
+        "the part as built"
+    )
     key: ClassVar[str] = "stiffness_ratios"
     section: ClassVar[Section] = Section.CONSTRAINT
     block: ClassVar[Any] = list[StiffnessRatioIn] | None

@@ -28,9 +28,9 @@ from ..analysis.tracked import DesignAnalysis, ModeReport, Tracking, analyse_des
 from ..cache import StructureCache, clear_all
 from ..criteria import BodyResponse, Check, Decoupling, Section
 from ..criteria.base import Setup
-from ..design import DesignSpace, design_space
+from ..design import DesignSpace
 from ..errors import InputError
-from ..model import System, build_system
+from ..model import System
 from ..problem import Optimization, Problem
 from ..solvers import Status
 from ..transcription.full_space import FullSpace, transcribe
@@ -175,29 +175,19 @@ def prepare(
     if mode_order:
         settings = replace(settings, mode_order=tuple(mode_order))
     solvers.resolve(settings.solver.name, settings.solver.options, "optimization.solver.name")
-    system = build_system(problem, settings.variant)
-    space = design_space(settings.variables, system.parameters)
-    tracking = Tracking.of(system, problem.powertrain, settings.frame)
-    nominal = system.parameters.nominal
-    initial = analyse_design(
-        system, space.parameters(space.normalized(space.initial), nominal), tracking
-    )
-    at_start = (
-        initial
-        if design is None
-        else analyse_design(system, space.parameters(design, nominal), tracking)
-    )
-    order = tuple(int(j) for j in np.argsort(at_start.frequencies_hz, kind="stable"))
-    setup = Setup(problem, system, space, settings, tracking, order, initial)
+    setup = Setup.build(problem, settings)
+    if design is not None:
+        start = setup.space.parameters(design, setup.system.parameters.nominal)
+        setup = Setup.build(problem, settings, setup.initial.p, start)
     transcription = transcribe(setup, settings.criteria)
     return Prepared(
         problem,
         settings,
-        system,
-        space,
+        setup.system,
+        setup.space,
         setup,
         transcription,
-        report(setup, initial),
+        report(setup, setup.initial),
         time.perf_counter() - start,
     )
 

@@ -362,3 +362,45 @@ def _line_handle(colour: str):
     from matplotlib.lines import Line2D
 
     return Line2D([], [], color=colour, lw=1.0)
+
+
+@dataclass(frozen=True)
+class HistogramPanel:
+    """One histogram: its samples, the nominal value, and the limits to mark (value, label)."""
+
+    title: str
+    values: np.ndarray
+    nominal: float
+    limits: tuple[tuple[float, str], ...] = ()
+
+
+def histogram_chart(
+    title: str, panels: list[HistogramPanel], xlabel: str, path: str | Path
+) -> Path:
+    """Histograms of a Monte Carlo, one panel per quantity, zoomed on the samples, with the
+    nominal value (dashed) and the limits within view (red) marked."""
+    figure, axes = _grid(len(panels), 3, (14, 3.3 * -(-len(panels) // 3)))
+    for ax, panel in zip(axes, panels, strict=False):
+        low = min(float(panel.values.min()), panel.nominal)
+        high = max(float(panel.values.max()), panel.nominal)
+        pad = 0.3 * (high - low) or 0.05 * max(abs(high), 1.0)
+        view = (low - pad, high + pad)
+        ax.hist(panel.values, bins=60, color="#9bb7d4", edgecolor="#1f4e79", linewidth=0.3)
+        ax.axvline(panel.nominal, color="black", linestyle="--", linewidth=1, label="nominal")
+        for value, label in panel.limits:
+            if view[0] <= value <= view[1]:
+                ax.axvline(value, color="#b22222", linewidth=1.4, label=label)
+        ax.set_xlim(*view)
+        ax.set_title(panel.title, fontsize=9)
+        ax.set_xlabel(xlabel, fontsize=8)
+        ax.set_ylabel("samples", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    handles: dict = {}
+    for ax in axes[: len(panels)]:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
+    figure.legend(handles.values(), handles.keys(), loc="upper right", fontsize=8, ncol=3)
+    figure.suptitle(title, fontsize=10, x=0.02, ha="left")
+    figure.tight_layout(rect=(0, 0, 1, 0.95))
+    return save(figure, path)

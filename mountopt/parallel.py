@@ -1,0 +1,135 @@
+"""Where batch work runs: in this process, or on a dask.distributed cluster.
+
+The batch studies (Monte Carlo, corners, Sobol, the search's screening, sweeps) cut their
+work into tasks that do not depend on where they run: each task's inputs are made in the
+parent (or seeded by the task's own index), and results come back in task order. So a run
+on a cluster gives the same numbers as a run here, for the same seed.
+
+`--scheduler local:N` starts a `LocalCluster` of N single-threaded worker processes on this
+machine; any other value is the address of a running scheduler (`tcp://host:8786`), whose
+workers need mountopt installed (`pip install 'mountopt[distributed]'`, the same version).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import pickle
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any, TypeVar
+
+from .errors import InputError
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+LOCAL_PREFIX = "local:"
+INSTALL_HINT = "pip install 'mountopt[distributed]' (or: pip install 'dask[distributed]')"
+
+
+class Executor(ABC):
+    """Runs a function on each item of a list, and returns the results in the list's order."""
+
+    workers: int = 1
+
+    @abstractmethod
+    def map(self, function: Callable[[T], R], items: Sequence[T]) -> list[R]: ...
+
+    def describe(self) -> str:
+        return "in this process"
+
+
+class InProcess(Executor):
+    """The tasks one after another in this process (each may use threads of its own)."""
+
+    def map(self, function: Callable[[T], R], items: Sequence[T]) -> list[R]:
+        return [function(item) for item in items]
+
+
+class DaskExecutor(Executor):
+    """The tasks on a dask.distributed cluster, through a `distributed.Client`."""
+
+    def __init__(self, client: Any, label: str) -> None:
+        self.client, self.label = client, label
+        self.workers = max(1, len(client.scheduler_info().get("workers", {})))
+
+    def map(self, function: Callable[[T], R], items: Sequence[T]) -> list[R]:
+        if not items:
+            return []
+        futures = self.client.map(function, list(items), pure=False)
+        return self.client.gather(futures)
+
+    def describe(self) -> str:
+        return f"on dask ({self.label}, {self.workers} workers)"
+
+
+def _distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise InputError(
+            [f"scheduler: running on a cluster needs dask.distributed: {INSTALL_HINT}"]
+        ) from None
+    return distributed
+
+
+def local_workers(scheduler: str) -> int | None:
+    """N of `local:N`, or None for the address of a running scheduler."""
+    if not scheduler.startswith(LOCAL_PREFIX):
+        return None
+    text = scheduler.removeprefix(LOCAL_PREFIX)
+    if not text.isdigit() or int(text) < 1:
+        raise InputError([f"scheduler: expected local:N with N >= 1 workers, got {scheduler!r}"])
+    return int(text)
+
+
+@contextmanager
+def executor(scheduler: str | None = None) -> Iterator[Executor]:
+    """In this process (None), on N local worker processes (`local:N`), or on the cluster of
+    the scheduler at an address. Closes what it started."""
+    if scheduler is None:
+        yield InProcess()
+        return
+    workers = local_workers(scheduler)
+    distributed = _distributed()
+    if workers is None:
+        try:
+            client = distributed.Client(scheduler, timeout="10s")
+        except OSError as error:
+            raise InputError([f"scheduler: cannot reach {scheduler}: {error}"]) from None
+        try:
+            yield DaskExecutor(client, scheduler)
+        finally:
+            client.close()
+        return
+    cluster = distributed.LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+    )
+    client = distributed.Client(cluster)
+    try:
+        yield DaskExecutor(client, scheduler)
+    finally:
+        client.close()
+        cluster.close()
+
+
+# --- what a worker keeps between tasks ---------------------------------------------------
+
+_KEPT: dict[str, Any] = {}
+KEEP_LIMIT = 8
+
+
+def digest(value: Any) -> str:
+    """A key for a picklable value: equal values give equal keys in any process."""
+    return hashlib.sha256(pickle.dumps(value, protocol=4)).hexdigest()
+
+
+def kept(key: str, build: Callable[[], T]) -> T:
+    """`build()` once per process for `key` (the last few kept): a worker that runs many
+    tasks of one study builds its system and setup once."""
+    if key not in _KEPT:
+        if len(_KEPT) >= KEEP_LIMIT:
+            _KEPT.pop(next(iter(_KEPT)))
+        _KEPT[key] = build()
+    return _KEPT[key]

@@ -1,0 +1,193 @@
+"""The Monte Carlo of the tolerances: pass rates against closed forms on a single-DOF system
+(f = f0 sqrt(1 + t u)), the corners, the worst sample, oem's nominal optimum, the command."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+from builders import edited_oem
+from conftest import ROOT, run_cli
+
+from mountopt.errors import InputError
+from mountopt.schema import load_problem, problem_from_document
+from mountopt.studies.robustness import robustness
+from mountopt.tolerances import corners
+
+MASS, STIFFNESS = 100.0, 100.0  # kg, N/mm: f0 = sqrt(1e5 / 100) / 2 pi = 5.033 Hz
+F0 = math.sqrt(STIFFNESS * 1e3 / MASS) / (2 * math.pi)
+
+
+def single_dof(band, distribution="uniform", percent=10.0, extra=None) -> dict:
+    """A mass on one spring to ground, free in z alone: one tracked mode, no separation."""
+    document = {
+        "name": "single DOF",
+        "bodies": {"mass": {"mass": MASS, "cg": [0, 0, 0], "inertia": {"xx": 1, "yy": 1, "zz": 1}}},
+        "mounts": [
+            {
+                "name": "spring",
+                "connects": ["mass", "ground"],
+                "position": [0, 0, 0],
+                "stiffness": [10, 10, STIFFNESS],
+            }
+        ],
+        "variants": {"z": {"free": {"mass": ["z"]}}},
+        "optimization": {
+            "variables": [{"path": "mounts.spring.stiffness.w", "lower": 50, "upper": 200}],
+            "constraints": {"frequency_band_hz": list(band), "min_separation_hz": None},
+        },
+        "tolerances": {"stiffness_percent": percent, "distribution": distribution},
+    }
+    document.update(extra or {})
+    return document
+
+
+def _deviation(frequency: float, tolerance: float) -> float:
+    """u at which f0 sqrt(1 + t u) = frequency."""
+    return ((frequency / F0) ** 2 - 1) / tolerance
+
+
+def _binomial(p: float, n: int) -> float:
+    return math.sqrt(max(p * (1 - p), 1e-12) / n)
+
+
+@pytest.mark.parametrize("band", [(4.9, 5.2), (4.7, 5.1), (5.0, 5.4)])
+def test_uniform_pass_rate_is_the_share_of_u_inside(band):
+    problem = problem_from_document(single_dof(band))
+    samples = 20_000
+    result = robustness(problem, samples=samples, seed=3)
+    low, high = (max(-1.0, min(1.0, _deviation(f, 0.1))) for f in band)
+    expected = (high - low) / 2
+    assert result.monte_carlo.pass_rate == pytest.approx(
+        expected, abs=4 * _binomial(expected, samples)
+    )
+    rate = result.monte_carlo.criteria[0]
+    assert rate.key == "frequency_band_hz" and rate.pass_rate == result.monte_carlo.pass_rate
+
+
+def test_normal_pass_rate_reads_the_tolerance_as_three_sigma():
+    band = (4.9, 5.1)
+    problem = problem_from_document(single_dof(band, "normal"))
+    samples = 20_000
+    result = robustness(problem, samples=samples, seed=4)
+    low, high = (_deviation(f, 0.1) for f in band)
+    phi = lambda z: 0.5 * (1 + math.erf(z / math.sqrt(2)))  # noqa: E731
+    expected = phi(3 * high) - phi(3 * low)
+    assert result.monte_carlo.pass_rate == pytest.approx(
+        expected, abs=4 * _binomial(expected, samples)
+    )
+
+
+def test_percentiles_follow_f0_sqrt_of_the_scaled_stiffness():
+    problem = problem_from_document(single_dof((1, 20)))
+    result = robustness(problem, samples=40_000, seed=1)
+    (mode,) = result.modes
+    for percentile, value in zip((1, 50, 99), mode.frequency_hz, strict=True):
+        u = 2 * percentile / 100 - 1  # the quantile of u uniform on [-1, 1]
+        assert value == pytest.approx(F0 * math.sqrt(1 + 0.1 * u), rel=2e-3)
+    assert mode.decoupling == pytest.approx((1.0, 1.0, 1.0))  # one DOF: all energy in z
+
+
+def test_corners_and_the_worst_sample():
+    """Two corners count (the spring's u and v stiffness hold nothing of z); the worst
+    corner is the softest, at f0 sqrt(0.9), below a band edge at 4.9 Hz."""
+    problem = problem_from_document(single_dof((4.9, 5.3)))
+    result = robustness(problem, samples=1000, with_corners=True)
+    assert result.corner_total == 8 and result.corners.samples == 8
+    rate = result.corners.criteria[0]
+    assert rate.pass_rate == 0.5  # w at +1 passes (5.28 Hz), at -1 fails (4.77 Hz)
+    assert rate.worst.margin == pytest.approx(F0 * math.sqrt(0.9) - 4.9, rel=1e-9)
+    w = [t.label for t in result.tolerances.parameters].index("spring.w")
+    assert rate.worst.deviations[w] == -1.0
+    mc = result.monte_carlo.criteria[0].worst
+    assert mc.margin >= rate.worst.margin  # no sample is worse than the worst corner
+
+
+def test_a_corner_sample_is_distinct_and_seeded():
+    rng = np.random.default_rng(0)
+    sample = corners(20, rng, limit=500)
+    assert sample.total == 2**20 and len(sample.deviations) == 500 and not sample.complete
+    assert len({row.tobytes() for row in sample.deviations}) == 500
+    again = corners(20, np.random.default_rng(0), limit=500)
+    assert np.array_equal(sample.deviations, again.deviations)
+    assert set(np.unique(sample.deviations)) == {-1.0, 1.0}
+
+
+def test_the_same_seed_gives_the_same_samples_whatever_the_count():
+    """Chunk k of the samples comes from its own generator: the first 20000 of 40000
+    samples are the 20000 of a shorter run."""
+    problem = problem_from_document(single_dof((4.9, 5.2)))
+    short = robustness(problem, samples=20_000, seed=7)
+    long = robustness(problem, samples=40_000, seed=7)
+    assert np.array_equal(short.frequencies_hz, long.frequencies_hz[:20_000])
+
+
+def _oem_with_tolerance(document):
+    document["tolerances"] = {"stiffness_percent": 10}
+
+
+def test_the_nominal_oem_optimum_keeps_band_and_separation_in_about_16_percent():
+    """SOLVER_NOTES: a Monte Carlo of +-10 % uniform stiffness keeps band and separation in
+    16 % of samples at the oem optimum, whose modes sit on the band's edges."""
+    problem = problem_from_document(yaml.safe_load(edited_oem(_oem_with_tolerance)))
+    optimum = load_problem(ROOT / "results" / "oem" / "optimized.yaml")
+    result = robustness(problem, optimum, samples=4000, seed=0)
+    assert result.monte_carlo.pass_rate == pytest.approx(0.16, abs=0.03)
+    band = result.monte_carlo.criteria[0]
+    assert band.nominal_margin == pytest.approx(0.0, abs=1e-6)  # on the band's edge
+    assert 0.15 < band.pass_rate < 0.35
+
+
+def test_without_tolerances_or_constraints_it_says_which_field(oem):
+    with pytest.raises(InputError, match=r"^tolerances: "):
+        robustness(oem, samples=10)
+    problem = problem_from_document(single_dof((4.9, 5.2)))
+    with pytest.raises(InputError, match=r"^samples: "):
+        robustness(problem, samples=0)
+
+
+def test_the_command_writes_the_json_the_issue_gives(tmp_path):
+    path = tmp_path / "one.yaml"
+    path.write_text(yaml.safe_dump(single_dof((4.9, 5.2))))
+    run = run_cli("robustness", path, "--samples", "3000", "--corners", "--json", "--out", tmp_path)
+    assert run.returncode == 0, run.stderr
+    document = json.loads(run.stdout)
+    assert {"samples", "pass_rate", "criteria", "worst", "modes"} <= set(document)
+    assert document["samples"] == 3000
+    assert set(document["criteria"]) == {"frequency_band_hz"}
+    assert set(document["worst"]) == {"criterion", "margin", "sample"}
+    assert set(document["worst"]["sample"]["stiffness_factor"]) == {
+        "spring.u",
+        "spring.v",
+        "spring.w",
+    }
+    (mode,) = document["modes"]
+    assert mode["direction"] == "z"
+    assert set(mode["frequency_hz"]) == set(mode["decoupling"]) == {"p01", "p50", "p99"}
+    assert document["corners"]["count"] == document["corners"]["total"] == 8
+    for name in (
+        "robustness.json",
+        "robustness.csv",
+        "robustness_frequencies.png",
+        "robustness_rates.png",
+    ):
+        assert (tmp_path / name).exists()
+    assert json.loads((tmp_path / "robustness.json").read_text()) == document
+
+
+def test_the_command_names_the_field_of_bad_input(tmp_path):
+    path = tmp_path / "one.yaml"
+    path.write_text(
+        yaml.safe_dump(
+            single_dof((4.9, 5.2), extra={"tolerances": {"stiffness_percent": {"sprng": 5}}})
+        )
+    )
+    run = run_cli("robustness", path, "--out", tmp_path)
+    assert run.returncode == 2
+    assert "tolerances.stiffness_percent.sprng: unknown mount 'sprng'" in run.stderr
+    assert "Traceback" not in run.stderr and not list(tmp_path.glob("robustness*"))
+    run = run_cli("robustness", ROOT / "problems" / "oem.yaml", "--out", tmp_path)
+    assert run.returncode == 2 and "tolerances:" in run.stderr
