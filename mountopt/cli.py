@@ -265,6 +265,19 @@ def default_out(problem: str) -> Path:
     type=click.IntRange(min=0),
     help="Seed of the search's screening sample (default: optimization.search.seed, else 0).",
 )
+@click.option(
+    "--robust",
+    type=click.Choice(["worst_case", "sigma"]),
+    help="Put the constraints in their first-order robust form against the file's "
+    "`tolerances` (overrides optimization.robust.method): worst_case over the tolerance box, "
+    "or mean +- k sigma. Also searches the nominal problem, and checks both optima by a Monte "
+    "Carlo of the tolerances.",
+)
+@click.option(
+    "--scheduler",
+    help="Screen on a dask.distributed cluster (`local:N` or a scheduler's address); the "
+    "starts run here. Same seed, same result.",
+)
 @verbose_option
 @json_option
 def solve(
@@ -274,6 +287,8 @@ def solve(
     local: bool,
     starts: int | None,
     seed: int | None,
+    robust: str | None,
+    scheduler: str | None,
     verbose: bool,
     as_json: bool,
 ) -> None:
@@ -300,15 +315,19 @@ def solve(
     from . import optimize, solvers
     from .output import optimization as output
     from .output.files import to_json
+    from .parallel import scheduler_address
 
     if local and starts is not None:
         raise InputError(["--local: runs one start; leave out --starts"])
     loaded = _load(problem)
+    if robust is not None:
+        loaded = _with_robust(loaded, robust)
     prepared = optimize.prepare(loaded, solver)  # validates the block and the solver first
     settings = _search_settings(prepared.settings.search, local, starts, seed)
     progress = _progress("starts", enabled=not as_json)
     try:
-        solution = _isolated(verbose, optimize.search, loaded, settings, solver, progress)
+        with scheduler_address(scheduler) as address:
+            solution = _isolated(verbose, _search_on, address, loaded, settings, solver, progress)
     except solvers.SolverCrash as crash:
         name = prepared.settings.solver.name
         solution = optimize.failed_solution(loaded, solver, f"{name}: {crash}")
@@ -323,6 +342,34 @@ def solve(
             f"error: the solve is not optimal: {solution.status}: {solution.message}", err=True
         )
         sys.exit(EXIT_NOT_OPTIMAL)
+
+
+def _with_robust(problem: Problem, method: str) -> Problem:
+    """`--robust`: the file's problem with optimization.robust.method set."""
+    from dataclasses import replace
+
+    from .problem import RobustMethod, RobustSettings
+    from .tolerances import frequency_dependence
+
+    settings = problem.optimization
+    if settings is None:
+        raise InputError([f"--robust: {problem.source} has no `optimization` block"])
+    if problem.tolerances is None:
+        raise InputError(["--robust: needs the file's top-level `tolerances` block"])
+    if reason := frequency_dependence(problem.mounts):
+        raise InputError([f"--robust: {reason}"])
+    robust = replace(settings.robust or RobustSettings(), method=RobustMethod(method))
+    return replace(problem, optimization=replace(settings, robust=robust))
+
+
+def _search_on(address: str | None, problem: Problem, settings, solver, progress):
+    """The search, its screening on the scheduler at `address` (None: here). Runs in the
+    solver's child process, which connects to a cluster that the parent started."""
+    from . import optimize
+    from .parallel import executor
+
+    with executor(address) as runner:
+        return optimize.search(problem, settings, solver, progress, runner)
 
 
 def _search_settings(

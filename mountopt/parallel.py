@@ -85,33 +85,41 @@ def local_workers(scheduler: str) -> int | None:
 
 
 @contextmanager
+def scheduler_address(scheduler: str | None) -> Iterator[str | None]:
+    """The address of the scheduler to use: None (in this process), the one given, or that of
+    a `LocalCluster` of N single-threaded worker processes started for `local:N` (and closed
+    on leaving)."""
+    if scheduler is None:
+        yield None
+        return
+    workers = local_workers(scheduler)
+    if workers is None:
+        yield scheduler
+        return
+    distributed = _distributed()
+    with distributed.LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        yield cluster.scheduler_address
+
+
+@contextmanager
 def executor(scheduler: str | None = None) -> Iterator[Executor]:
     """In this process (None), on N local worker processes (`local:N`), or on the cluster of
     the scheduler at an address. Closes what it started."""
-    if scheduler is None:
-        yield InProcess()
-        return
-    workers = local_workers(scheduler)
-    distributed = _distributed()
-    if workers is None:
+    with scheduler_address(scheduler) as address:
+        if address is None:
+            yield InProcess()
+            return
+        distributed = _distributed()
         try:
-            client = distributed.Client(scheduler, timeout="10s")
+            client = distributed.Client(address, timeout="20s")
         except OSError as error:
             raise InputError([f"scheduler: cannot reach {scheduler}: {error}"]) from None
         try:
-            yield DaskExecutor(client, scheduler)
+            yield DaskExecutor(client, scheduler or address)
         finally:
             client.close()
-        return
-    cluster = distributed.LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
-    )
-    client = distributed.Client(cluster)
-    try:
-        yield DaskExecutor(client, scheduler)
-    finally:
-        client.close()
-        cluster.close()
 
 
 # --- what a worker keeps between tasks ---------------------------------------------------

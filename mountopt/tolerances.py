@@ -18,7 +18,17 @@ from itertools import product
 import numpy as np
 
 from .model import System
-from .problem import AXES, LOCAL_AXES, Distribution, Tolerances
+from .problem import AXES, LOCAL_AXES, Distribution, Mount, Tolerances
+
+
+def frequency_dependence(mounts: tuple[Mount, ...] | list[Mount]) -> str | None:
+    """Why the tolerance studies and the robust form cannot take these mounts, if they
+    cannot: both differentiate and batch the constant K only."""
+    dependent = [m.name for m in mounts if m.frequency_dependent]
+    if not dependent:
+        return None
+    return f"supports constant stiffness only; {', '.join(dependent)} depend(s) on frequency"
+
 
 UNIFORM_SIGMA = 1 / np.sqrt(3)  # of u uniform on [-1, 1] (GUM type B, rectangular)
 NORMAL_SIGMA = 1 / 3  # of u normal with the tolerance as 3 sigma

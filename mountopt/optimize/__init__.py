@@ -35,6 +35,7 @@ from .multistart import (
     search,
 )
 from .pareto import ParetoFront, pareto_front
+from .robust import RobustnessCheck, nominal_problem, robust_search
 
 __all__ = [
     "AGREEMENT_TOLERANCE",
@@ -46,6 +47,7 @@ __all__ = [
     "LocalOptimum",
     "ParetoFront",
     "Prepared",
+    "RobustnessCheck",
     "SearchSummary",
     "Solution",
     "Stop",
@@ -55,9 +57,11 @@ __all__ = [
     "explore",
     "failed_solution",
     "local_settings",
+    "nominal_problem",
     "pareto_front",
     "prepare",
     "report",
+    "robust_search",
     "search",
     "settings_of",
     "solve",

@@ -37,6 +37,7 @@ from ..transcription.full_space import FullSpace, transcribe
 
 if TYPE_CHECKING:
     from .multistart import SearchSummary
+    from .robust import RobustnessCheck
 
 AGREEMENT_TOLERANCE = 1e-6  # NLP eigenpairs vs. the numeric analysis (Hz relative; rates)
 VIOLATION_TOLERANCE = 1e-6  # in each criterion's unit; fraction of range for design bounds
@@ -89,6 +90,7 @@ class Solution:
     search: SearchSummary | None = None  # how the search found it; None: one local solve
     x: np.ndarray | None = field(default=None, repr=False)
     active: tuple[ActiveConstraint, ...] = ()  # at a verified optimum: what holds it back
+    robustness: RobustnessCheck | None = None  # a robust optimum against the nominal one
 
     @property
     def starts(self) -> int:
@@ -177,8 +179,8 @@ def prepare(
     solvers.resolve(settings.solver.name, settings.solver.options, "optimization.solver.name")
     setup = Setup.build(problem, settings)
     if design is not None:
-        start = setup.space.parameters(design, setup.system.parameters.nominal)
-        setup = Setup.build(problem, settings, setup.initial.p, start)
+        at_start = setup.space.parameters(design, setup.system.parameters.nominal)
+        setup = Setup.build(problem, settings, setup.initial.p, at_start)
     transcription = transcribe(setup, settings.criteria)
     return Prepared(
         problem,

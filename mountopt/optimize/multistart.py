@@ -37,7 +37,8 @@ import numpy as np
 from ..analysis.tracked import TrackedBatch, analyse_batch
 from ..criteria import Decoupling, Section
 from ..criteria.base import Setup
-from ..problem import Problem, SearchSettings
+from ..parallel import Executor, InProcess, digest, kept
+from ..problem import Optimization, Problem, SearchSettings
 from ..solvers import Status
 from .local import Prepared, Solution, create_solver, prepare, solve
 
@@ -185,16 +186,33 @@ def sample(size: int, count: int, seed: int) -> np.ndarray:
     return (strata + rng.random((count, size))) / count
 
 
-def screen(prepared: Prepared, count: int, seed: int) -> Screening:
-    """The sample of the design box, analysed in one batch and scored."""
-    space, system = prepared.space, prepared.system
-    designs = sample(space.size, count, seed)
-    parameters = np.tile(system.parameters.nominal, (count, 1))
+SCREEN_CHUNK = 1024  # designs per task of the screening
+
+
+def screen_chunk(task: tuple[Problem, Optimization, np.ndarray]) -> tuple[np.ndarray, ...]:
+    """Each design's mode order, objective and violation (a task: it may run anywhere)."""
+    problem, settings, designs = task
+    setup = kept(digest(("screen", problem, settings)), lambda: Setup.build(problem, settings))
+    space, system = setup.space, setup.system
+    parameters = np.tile(system.parameters.nominal, (len(designs), 1))
     parameters[:, space.indices] = space.lower + designs * space.span
-    batch = analyse_batch(system, parameters, prepared.tracking)
-    setup = prepared.setup
+    batch = analyse_batch(system, parameters, setup.tracking, tuple(map(int, space.indices)))
     orders = _nlp_orders(batch, setup)
-    return Screening(designs, orders, _objective(batch, setup), _violation(batch, setup, orders))
+    return orders, _objective(batch, setup), _violation(batch, setup, orders)
+
+
+def screen(
+    prepared: Prepared, count: int, seed: int, executor: Executor | None = None
+) -> Screening:
+    """The sample of the design box, analysed in batches (on `executor`) and scored."""
+    designs = sample(prepared.space.size, count, seed)
+    tasks = [
+        (prepared.problem, prepared.settings, designs[start : start + SCREEN_CHUNK])
+        for start in range(0, count, SCREEN_CHUNK)
+    ]
+    parts = (executor or InProcess()).map(screen_chunk, tasks)
+    orders, objective, violation = (np.concatenate(p) for p in zip(*parts, strict=True))
+    return Screening(designs, orders, objective, violation)
 
 
 def _nlp_orders(batch: TrackedBatch, setup: Setup) -> np.ndarray:
@@ -374,15 +392,18 @@ def explore(
     solver: str | None = None,
     progress: Progress | None = None,
     bound_response: bool = False,
+    executor: Executor | None = None,
 ) -> Found:
     """The search (see the module's text) with `settings`, by default the file's
     `optimization.search`. `bound_response` searches the Pareto front's epsilon-constraint
-    NLP (with epsilon unbounded: min F1)."""
+    NLP (with epsilon unbounded: min F1). The screening runs on `executor` (default: in this
+    process), in tasks whose results do not depend on where they run; the starts run here,
+    one after another, since each depends on those before (the stop, the refinements)."""
     begin = time.perf_counter()
     base = prepare(problem, solver, bound_response=bound_response)
     settings = settings or base.settings.search
     initial = base.space.normalized(base.space.initial)
-    screening = screen(base, settings.screen, settings.seed) if settings.screen else None
+    screening = screen(base, settings.screen, settings.seed, executor) if settings.screen else None
     screen_s = time.perf_counter() - begin
     candidates = (
         []
@@ -453,7 +474,14 @@ def search(
     settings: SearchSettings | None = None,
     solver: str | None = None,
     progress: Progress | None = None,
+    executor: Executor | None = None,
 ) -> Solution:
     """The best verified local optimum that the search finds, with its `SearchSummary`
-    (`solution.search`). `settings` default to the file's `optimization.search`."""
-    return explore(problem, settings, solver, progress).solution
+    (`solution.search`). `settings` default to the file's `optimization.search`. With
+    `optimization.robust` in force, the robust optimum, checked by a Monte Carlo of the
+    tolerances beside the nominal optimum (`solution.robustness`, see `robust_search`)."""
+    if problem.optimization is not None and problem.optimization.robust is not None:
+        from .robust import robust_search
+
+        return robust_search(problem, settings, solver, progress, executor)
+    return explore(problem, settings, solver, progress, executor=executor).solution

@@ -134,6 +134,7 @@ def solution_document(solution: Solution, timings: bool = True) -> dict[str, Any
         "problem": solution.problem,
         "variant": solution.variant,
         "search": None if solution.search is None else solution.search.to_json(),
+        "robustness": robustness_document(solution),
         "units": {
             "design": "file units (mm, N/mm)",
             "body_response": "mm",
@@ -296,6 +297,42 @@ def active_document(solution: Solution) -> dict[str, Any]:
     }
 
 
+def robustness_lines(solution: Solution) -> list[str]:
+    """The robust form, the price of robustness and the Monte Carlo check, in words."""
+    check = solution.robustness
+    if check is None:
+        return []
+    lines = [f"robust: every constraint in force as its {check.form}"]
+    if check.tolerances:
+        lines[0] += f", against {check.tolerances}"
+    robust_f1 = solution.optimal.decoupling if solution.status is Status.OPTIMAL else None
+    if robust_f1 is not None and check.nominal_decoupling is not None:
+        price = robust_f1 / check.nominal_decoupling - 1
+        lines.append(
+            f"price of robustness: F1 = {robust_f1:.6f} robust against "
+            f"{check.nominal_decoupling:.6f} at the nominal optimum ({100 * price:+.1f} %)"
+        )
+    else:
+        lines.append(f"price of robustness: not known (the nominal search: {check.nominal_status})")
+    if check.robust is not None:
+        text = (
+            f"Monte Carlo check ({check.samples} samples, seed {check.seed}): the robust optimum "
+            f"passes {100 * check.robust.pass_rate:.2f} % (predicted by its first-order model: "
+            f"{100 * check.robust.predicted:.2f} %)"
+        )
+        if check.nominal is not None:
+            text += f", the nominal optimum {100 * check.nominal.pass_rate:.2f} %"
+        lines.append(text)
+    return lines
+
+
+def robustness_document(solution: Solution) -> dict[str, Any] | None:
+    if solution.robustness is None:
+        return None
+    robust_f1 = solution.optimal.decoupling if solution.status is Status.OPTIMAL else None
+    return solution.robustness.to_json(robust_f1)
+
+
 def format_solution(solution: Solution, problem: Problem) -> str:
     reference = problem.reference.get(solution.variant)
     starts = f", {solution.starts} starts" if solution.starts > 1 else ""
@@ -309,6 +346,7 @@ def format_solution(solution: Solution, problem: Problem) -> str:
         f"solver: {solution.solver}, {solution.iterations} iterations, "
         f"solve {solution.wall_s:.3f} s, set-up {solution.build_s:.3f} s{starts}",
         *_summary(solution, _frame(problem)),
+        *robustness_lines(solution),
         f"max constraint violation: {solution.max_violation:.2e}",
         "",
         text_table(*criteria_table(solution)),
@@ -356,6 +394,7 @@ def solution_markdown(solution: Solution, problem: Problem) -> str:
         *(f"- {line.strip()}." for line in search_lines(solution.search)),
         f"- Variant `{solution.variant}`; the {modes} `{solution.powertrain}` modes are tracked.",
         *(f"- {line}." for line in _summary(solution, _frame(problem))),
+        *(f"- {line}." for line in robustness_lines(solution)),
         f"- NLP objective (weighted, normalized): {objective}.",
         f"- Max constraint violation, re-checked by the numeric analysis: "
         f"{solution.max_violation:.2e}.",

@@ -38,6 +38,7 @@ from ..problem import (
     Tolerances,
     Variant,
 )
+from ..tolerances import frequency_dependence
 from ..units import FILE_UNITS, MM, N_PER_MM, STANDARD_GRAVITY
 from .dynamics import hydraulic_warning, mount_dynamics
 from .excitations import excitations as excitation_blocks
@@ -329,15 +330,8 @@ def _robust(
         messages.append(
             located(document, where, "needs the top-level `tolerances` block; the file has none")
         )
-    dependent = [m.name for m in mounts if m.frequency_dependent]
-    if dependent:
-        messages.append(
-            located(
-                document,
-                where,
-                f"supports constant stiffness only; {', '.join(dependent)} depend(s) on frequency",
-            )
-        )
+    if reason := frequency_dependence(mounts):
+        messages.append(located(document, where, reason))
     method = RobustMethod(spec.method)
     if spec.k is not None and method is not RobustMethod.SIGMA:
         messages.append(

@@ -26,7 +26,7 @@ from ..errors import InputError
 from ..model import problem_parameters
 from ..parallel import Executor, InProcess, digest, kept
 from ..problem import Problem
-from ..tolerances import Corners, ToleranceSet, corners, tolerance_set
+from ..tolerances import Corners, ToleranceSet, corners, frequency_dependence, tolerance_set
 
 CHUNK = 16_384  # samples per task
 CORNER_STREAM = 2**32 - 1  # the corner sample's generator: [seed, this], apart from the chunks
@@ -272,14 +272,8 @@ def _require(problem: Problem) -> None:
         )
     if problem.tolerances is None:
         raise InputError(["tolerances: the file gives no `tolerances` block"])
-    dependent = [m.name for m in problem.mounts if m.frequency_dependent]
-    if dependent:
-        raise InputError(
-            [
-                "tolerances: the robustness analysis supports constant stiffness only; "
-                f"{', '.join(dependent)} depend(s) on frequency"
-            ]
-        )
+    if reason := frequency_dependence(problem.mounts):
+        raise InputError([f"tolerances: the robustness analysis {reason}"])
 
 
 def robustness(

@@ -35,13 +35,16 @@ from ..criteria.base import (
     Criterion,
     Data,
     Numbers,
+    Section,
     Setup,
     SymbolicElement,
     SymbolicModel,
     labelled,
 )
 from ..model import Topology
+from ..tolerances import tolerance_set
 from .nlp import Inequality, Nlp, Template
+from .robust import RobustLayout, RobustStructure, deviate, robust_terms
 
 TWO_PI = 2 * np.pi
 
@@ -58,6 +61,7 @@ class Structure:
     tracking: Tracking
     criteria: tuple[tuple[type[Criterion], Hashable], ...]
     fixed_modal_frequency: bool = False  # modes take K'(X) at one frequency, a parameter
+    robust: RobustStructure | None = None  # the constraints in their robust form
 
     @property
     def n_dofs(self) -> int:
@@ -66,6 +70,19 @@ class Structure:
 
 def in_registry_order(criteria: Sequence[Criterion]) -> tuple[Criterion, ...]:
     return tuple(sorted(criteria, key=lambda c: REGISTRY.index(type(c))))
+
+
+def _tolerances(setup: Setup):
+    designed = frozenset(int(i) for i in setup.space.indices)
+    return tolerance_set(setup.system, setup.problem.tolerances, designed)
+
+
+def _robust_structure(setup: Setup) -> RobustStructure | None:
+    robust = setup.settings.robust
+    if robust is None or setup.problem.tolerances is None:
+        return None
+    parameters = tuple((t.index, t.relative) for t in _tolerances(setup).parameters)
+    return RobustStructure(robust.method, parameters) if parameters else None
 
 
 def structure_of(setup: Setup, criteria: Sequence[Criterion]) -> Structure:
@@ -80,11 +97,14 @@ def structure_of(setup: Setup, criteria: Sequence[Criterion]) -> Structure:
         criteria=tuple((type(c), c.structure(setup)) for c in criteria),
         fixed_modal_frequency=setup.problem.modal_frequency_hz is not None
         and setup.system.frequency_dependent,
+        robust=_robust_structure(setup),
     )
 
 
 def _core_sizes(structure: Structure) -> tuple[tuple[str, int], ...]:
     frame = (("frame_rotation", 9),) if structure.tracking.frame is not Frame.VEHICLE else ()
+    robust = structure.robust
+    tolerance = (("tolerance_width", len(robust)), ("robust_scale", 1)) if robust else ()
     return (
         ("nominal", len(structure.fixed)),
         ("design_lower", len(structure.design)),
@@ -93,6 +113,7 @@ def _core_sizes(structure: Structure) -> tuple[tuple[str, int], ...]:
         ("omega2_ref", 1),
         *((("modal_frequency_hz", 1),) if structure.fixed_modal_frequency else ()),
         *frame,
+        *tolerance,
     )
 
 
@@ -204,6 +225,10 @@ def _build(
         p[index] = core["nominal"][k]
     for k, index in enumerate(structure.design):
         p[index] = core["design_lower"][k] + design[k] * core["design_span"][k]
+    deviation = None
+    if structure.robust is not None:  # the tolerances' deviations u, 0 in the NLP itself
+        deviation = ca.SX.sym("u", len(structure.robust))
+        p = deviate(p, structure.robust, core["tolerance_width"], deviation)
     mass, stiffness, damping, static, local_maps, static_local = function(p)
     dynamic_stiffness = None
     element_terms = None
@@ -273,6 +298,7 @@ def _build(
         Block("normalizations", ca.vertcat(*normalizations), labelled("normalization", directions)),
     ]
     objective, outputs, data_symbols = ca.SX(0), {"E": model.energy}, []
+    eligible = []  # the inequality blocks that take the robust form
     for kind, criterion_structure in structure.criteria:
         data = Data(kind.key)
         terms = kind.symbolic(criterion_structure, model, data)
@@ -280,10 +306,34 @@ def _build(
         blocks.equalities += terms.equalities
         blocks.inequalities += terms.inequalities
         blocks.owners.update({b.name: kind.key for b in terms.inequalities})
+        if kind.section is Section.CONSTRAINT and not kind.nominal_only:
+            eligible += terms.inequalities
         if terms.objective is not None:
             objective += terms.objective
         outputs.update({f"{kind.key}_{name}": value for name, value in terms.outputs.items()})
         data_symbols += [(f"{kind.key}.{name}", symbol) for name, symbol in data.symbols.items()]
+    robust = None
+    if structure.robust is not None:
+        sensitivity = _frequency_derivatives(model, modal, frequency, deviation)
+        robust = robust_terms(
+            structure.robust,
+            blocks.variables,
+            blocks.equalities,
+            eligible,
+            deviation,
+            {j: sensitivity[j, :] for j in range(m)},  # f comes first in the state
+            core["robust_scale"],
+            model.variable,
+        )
+        blocks.variables += robust.variables
+        blocks.equalities += robust.equalities
+        blocks.inequalities = [robust.replaced.get(b.name, b) for b in blocks.inequalities]
+        blocks.inequalities += robust.hidden
+        for name, block in robust.replaced.items():
+            blocks.owners[block.name] = blocks.owners[name]
+            outputs[f"robust_{name}_value"] = next(b for b in eligible if b.name == name).expression
+            outputs[f"robust_{name}_derivative"] = robust.derivatives[name]
+        blocks.owners.update({b.name: "robust" for b in robust.hidden})
     x = ca.vertcat(*(b.expression for b in blocks.variables))
     bounded = {
         b.name: indices
@@ -293,11 +343,22 @@ def _build(
     rows = blocks.equalities + [b for b in blocks.inequalities if b.name not in bounded]
     parameters = [(name, core[name]) for name, _ in _core_sizes(structure)] + data_symbols
     p_vector = ca.vertcat(*(symbol for _, symbol in parameters))
+    g = ca.vertcat(*(b.expression for b in rows))
+    hidden = {b.name for b in robust.hidden} if robust is not None else set()
+    layout = None
+    if robust is not None:  # the nominal NLP: every deviation at 0
+        zero = ca.SX.zeros(deviation.numel())
+        names = list(outputs)
+        objective, g, *values = ca.substitute(
+            [objective, g, *outputs.values()], [deviation], [zero]
+        )
+        outputs = dict(zip(names, values, strict=True))
+        layout = _layout(structure.robust, robust, x, p_vector, deviation)
     return Template(
         x=x,
         p=p_vector,
         f=objective,
-        g=ca.vertcat(*(b.expression for b in rows)),
+        g=g,
         variable_names=tuple(label for b in blocks.variables for label in b.labels),
         constraint_names=tuple(label for b in rows for label in b.labels),
         variables=_block_slices(blocks.variables),
@@ -308,8 +369,51 @@ def _build(
             "outputs", [x, p_vector], list(outputs.values()), ["x", "p"], list(outputs)
         ),
         inequalities={
-            b.name: Inequality(blocks.owners[b.name], b.unit, b.labels) for b in blocks.inequalities
+            b.name: Inequality(blocks.owners[b.name], b.unit, b.labels)
+            for b in blocks.inequalities
+            if b.name not in hidden
         },
+        robust=layout,
+    )
+
+
+def _frequency_derivatives(
+    model: SymbolicModel, modal: list[ca.SX], frequency: ca.SX, deviation: ca.SX
+) -> ca.SX:
+    """(m, k): `df_j/du = phi_j' (dK_j/du) phi_j / (8 pi^2 f_j phi_j' M phi_j - phi_j' (dK_j/df_j)
+    phi_j)`, with phi_j and f_j held (the NLP's own variables) and K_j the stiffness of mode
+    j's residual: the derivative of the eigenvalue along the residual's solutions."""
+    rows = []
+    for j in range(frequency.numel()):
+        phi = model.shapes[:, j]
+        energy = ca.dot(phi, modal[j] @ phi)
+        modal_mass = ca.dot(phi, model.mass @ phi)
+        slope = 2 * TWO_PI**2 * frequency[j] * modal_mass - ca.jacobian(energy, frequency[j])
+        rows.append(ca.jacobian(energy, deviation) / slope)
+    return ca.vertcat(*rows)
+
+
+def _layout(
+    structure: RobustStructure, robust, x: ca.SX, p: ca.SX, deviation: ca.SX
+) -> RobustLayout:
+    zero = ca.SX.zeros(deviation.numel())
+    parts = [part for _, jacobian, right in robust.groups for part in (jacobian, right)]
+    derivatives = list(robust.derivatives.values())
+    parts, derivatives = (
+        ca.substitute(items, [deviation], [zero]) if items else [] for items in (parts, derivatives)
+    )
+    return RobustLayout(
+        method=structure.method,
+        replaced={name: block.name for name, block in robust.replaced.items()},
+        hidden=tuple(b.name for b in robust.hidden),
+        groups=tuple(name for name, _, _ in robust.groups),
+        slacks={
+            name: f"{name}_slack"
+            for name in robust.replaced
+            if any(b.name == f"{name}_slack" for b in robust.variables)
+        },
+        start=ca.Function("robust_start", [x, p], parts),
+        derivatives=ca.Function("robust_derivatives", [x, p], derivatives),
     )
 
 
@@ -351,6 +455,8 @@ class FullSpace:
         for criterion in self.criteria:
             for name, values in criterion.initial(analysis, setup).items():
                 x[blocks[name]] = values
+        if self.template.robust is not None:
+            x = self.template.robust.fill(x, self.nlp.p0, blocks)
         return x
 
 
@@ -375,6 +481,11 @@ def _numbers(
         core["modal_frequency_hz"] = setup.problem.modal_frequency_hz
     if "frame_rotation" in template.parameters:
         core["frame_rotation"] = frame_rotation(setup.problem, setup.tracking.frame).ravel()
+    robust = template.robust
+    if robust is not None:
+        core.update(_robust_numbers(setup, structure))
+        for name in robust.hidden:
+            lbg[template.constraints[name]], ubg[template.constraints[name]] = 0.0, np.inf
     for name, value in core.items():
         p0[template.parameters[name]] = value
     for criterion in criteria:
@@ -382,7 +493,12 @@ def _numbers(
         for name, value in numbers.data.items():
             p0[template.parameters[f"{criterion.key}.{name}"]] = value
         for name, (lower, upper) in numbers.bounds.items():
-            if name in template.bounded:
+            if robust is not None and name in robust.replaced:
+                rows = template.constraints[robust.replaced[name]]
+                size = (rows.stop - rows.start) // 2
+                lbg[rows] = np.tile(np.broadcast_to(lower, size), 2)
+                ubg[rows] = np.tile(np.broadcast_to(upper, size), 2)
+            elif name in template.bounded:
                 indices = template.bounded[name]
                 lbx[indices] = np.maximum(lbx[indices], lower)
                 ubx[indices] = np.minimum(ubx[indices], upper)
@@ -390,6 +506,18 @@ def _numbers(
                 lbg[template.constraints[name]] = lower
                 ubg[template.constraints[name]] = upper
     return Nlp(template, lbx, ubx, lbg, ubg, np.zeros(n_x), p0)
+
+
+def _robust_numbers(setup: Setup, structure: Structure) -> dict[str, np.ndarray | float]:
+    """The tolerances' half-widths and c = k sigma_u of the sigma rows."""
+    tolerances = _tolerances(setup)
+    assert tuple(t.index for t in tolerances.parameters) == tuple(
+        index for index, _ in structure.robust.parameters
+    )
+    return {
+        "tolerance_width": tolerances.widths,
+        "robust_scale": setup.settings.robust.k * tolerances.sigma,
+    }
 
 
 def transcribe(setup: Setup, criteria: Sequence[Criterion]) -> FullSpace:

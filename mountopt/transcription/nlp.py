@@ -10,9 +10,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
+
+if TYPE_CHECKING:
+    from .robust import RobustLayout
 
 
 @dataclass(frozen=True)
@@ -41,6 +45,7 @@ class Template:
     bounded: Mapping[str, np.ndarray]  # inequality blocks held as bounds: the x entries of each
     outputs: ca.Function  # (x, p) -> the criteria's and the transcription's quantities
     inequalities: Mapping[str, Inequality]  # every inequality block (rows of g or bounds of x)
+    robust: RobustLayout | None = None  # where the constraints take their robust form
 
     @property
     def size(self) -> tuple[int, int]:

@@ -1,0 +1,153 @@
+"""Robust optimization against the parts' tolerances, and what it costs.
+
+With `optimization.robust` in force, every constraint takes its first-order robust form in
+the NLP (`transcription.robust`), and the search (`explore`) solves that NLP from each of its
+starts. `robust_search` then also searches the nominal problem (the same file without the
+robust block) and checks both optima with a Monte Carlo of the tolerances: the real pass rate
+of the robust optimum beside the one its first-order model predicts (the linearized rows
+`g + D u` on the same samples), the nominal optimum's pass rate, and the price of robustness,
+F1 robust against F1 nominal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..parallel import Executor
+from ..problem import Problem, RobustMethod, SearchSettings
+from ..solvers import Status
+from ..studies.robustness import LinearModel, Rates, robustness
+from .local import Prepared, Solution
+from .multistart import Progress, explore
+
+
+@dataclass(frozen=True)
+class RobustnessCheck:
+    """The robust optimum against the nominal one, under the Monte Carlo of the tolerances."""
+
+    method: RobustMethod
+    k: float
+    tolerances: str  # as `ToleranceSet.describe` says it
+    parameters: int
+    samples: int
+    seed: int
+    robust: Rates | None  # the robust optimum's pass rates (None: no check or no optimum)
+    nominal: Rates | None
+    nominal_decoupling: float | None  # F1 of the nominal optimum
+    nominal_status: Status
+
+    @property
+    def form(self) -> str:
+        if self.method is RobustMethod.WORST_CASE:
+            return "first-order worst case over the tolerance box, g +- sum |dg/du_i|"
+        return f"mean +- {self.k:g} sigma, sigma^2 = sum (dg/du_i sigma_u)^2"
+
+    def to_json(self, decoupling: float | None) -> dict:
+        def rates(value: Rates | None) -> dict | None:
+            if value is None:
+                return None
+            return {
+                "pass_rate": value.pass_rate,
+                "criteria": {c.key: c.pass_rate for c in value.criteria},
+            }
+
+        return {
+            "method": str(self.method),
+            "k": self.k if self.method is RobustMethod.SIGMA else None,
+            "form": self.form,
+            "tolerances": self.tolerances,
+            "parameters": self.parameters,
+            "samples": self.samples,
+            "seed": self.seed,
+            "predicted_pass_rate": None if self.robust is None else self.robust.predicted,
+            "robust": rates(self.robust),
+            "nominal": rates(self.nominal),
+            "F1": {"robust": decoupling, "nominal": self.nominal_decoupling},
+            "nominal_status": str(self.nominal_status),
+        }
+
+
+def linear_model(prepared: Prepared, x: np.ndarray) -> LinearModel:
+    """The robust NLP's first-order model of its constraint rows at the point x: their
+    values, their derivatives by each deviation and their bounds."""
+    transcription = prepared.transcription
+    layout = transcription.template.robust
+    outputs = transcription.nlp.outputs(x)
+    derivatives = layout.derivative_values(x, transcription.nlp.p0)
+    bounds = {}
+    for criterion in transcription.criteria:
+        bounds.update(criterion.numeric(prepared.setup).bounds)
+    values, slopes, lower, upper = [], [], [], []
+    for name in layout.replaced:
+        row = outputs[f"robust_{name}_value"]
+        values.append(row)
+        slopes.append(derivatives[name].reshape(len(row), -1))
+        low, high = bounds[name]
+        lower.append(np.broadcast_to(low, row.shape))
+        upper.append(np.broadcast_to(high, row.shape))
+    return LinearModel(*(np.concatenate(v) for v in (values, slopes, lower, upper)))
+
+
+def _parameters(prepared: Prepared, solution: Solution) -> np.ndarray:
+    space = prepared.space
+    nominal = prepared.system.parameters.nominal
+    return space.parameters(space.normalized(solution.design_values), nominal)
+
+
+def nominal_problem(problem: Problem) -> Problem:
+    """The same problem with its constraints in their nominal form."""
+    return replace(problem, optimization=replace(problem.optimization, robust=None))
+
+
+def robust_search(
+    problem: Problem,
+    settings: SearchSettings | None = None,
+    solver: str | None = None,
+    progress: Progress | None = None,
+    executor: Executor | None = None,
+) -> Solution:
+    """The search of the robust problem, the search of the nominal one, and the Monte Carlo
+    check of both optima (`RobustnessCheck`, as `solution.robustness`)."""
+    robust = problem.optimization.robust
+    found = explore(problem, settings, solver, progress, executor=executor)
+    nominal = explore(nominal_problem(problem), settings, solver, executor=executor).solution
+    solution = found.solution
+    samples, seed = robust.samples, robust.seed
+    robust_rates = nominal_rates = None
+    described, count = "", 0
+    if samples and solution.status is Status.OPTIMAL:
+        study = robustness(
+            problem,
+            samples=samples,
+            seed=seed,
+            executor=executor,
+            linear=linear_model(found.prepared, solution.x),
+            parameters=_parameters(found.prepared, solution),
+        )
+        robust_rates = study.monte_carlo
+        described, count = study.tolerances.describe(), len(study.tolerances)
+    if samples and nominal.status is Status.OPTIMAL:
+        study = robustness(
+            problem,
+            samples=samples,
+            seed=seed,
+            executor=executor,
+            parameters=_parameters(found.prepared, nominal),
+        )
+        nominal_rates = study.monte_carlo
+        described, count = study.tolerances.describe(), len(study.tolerances)
+    check = RobustnessCheck(
+        method=robust.method,
+        k=robust.k,
+        tolerances=described,
+        parameters=count,
+        samples=samples,
+        seed=seed,
+        robust=robust_rates,
+        nominal=nominal_rates,
+        nominal_decoupling=nominal.optimal.decoupling if nominal.status is Status.OPTIMAL else None,
+        nominal_status=nominal.status,
+    )
+    return replace(solution, robustness=check)
