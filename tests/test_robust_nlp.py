@@ -21,8 +21,8 @@ from mountopt.model import problem_parameters
 from mountopt.problem import RobustMethod
 from mountopt.schema import load_problem, problem_from_document
 from mountopt.studies.robustness import robustness
-from mountopt.tolerances import UNIFORM_SIGMA, tolerance_set
-from mountopt.transcription.full_space import _tolerances
+from mountopt.tolerances import UNIFORM_SIGMA
+from mountopt.transcription.full_space import setup_tolerances
 
 
 def _every_constraint(document: dict) -> None:
@@ -81,7 +81,7 @@ def _rows_at(prepared, deviation: np.ndarray) -> dict[str, np.ndarray]:
     (eigenpairs, static responses) from the numeric analysis of the deviated model, then
     the NLP's own rows evaluated there."""
     full, setup = prepared.transcription, prepared.setup
-    tolerances = _tolerances(setup)
+    tolerances = setup_tolerances(setup)
     p = tolerances.parameters_at(setup.initial.p, deviation[None])[0]
     analysis = analyse_design(setup.system, p, setup.tracking)
     design = setup.space.normalized(p[setup.space.indices])
@@ -165,7 +165,7 @@ def test_single_dof_bounds_against_monte_carlo(single):
     full = prepared.transcription
     t = 0.1
     (derivative,) = full.template.robust.derivative_values(full.nlp.x0, full.nlp.p0).values()
-    w = [p.label for p in _tolerances(prepared.setup).parameters].index("spring.w")
+    w = [p.label for p in setup_tolerances(prepared.setup).parameters].index("spring.w")
     assert derivative[0, w] == pytest.approx(F0 * t / 2, rel=1e-9)
     assert np.abs(np.delete(derivative[0], w)).max() < 1e-12  # u and v hold nothing of z
     _, g = (np.array(v).ravel() for v in full.nlp.function()(full.nlp.x0, full.nlp.p0))

@@ -42,7 +42,7 @@ from ..criteria.base import (
     labelled,
 )
 from ..model import Topology
-from ..tolerances import tolerance_set
+from ..tolerances import ToleranceSet, tolerance_set
 from .nlp import Inequality, Nlp, Template
 from .robust import RobustLayout, RobustStructure, deviate, robust_terms
 
@@ -72,7 +72,8 @@ def in_registry_order(criteria: Sequence[Criterion]) -> tuple[Criterion, ...]:
     return tuple(sorted(criteria, key=lambda c: REGISTRY.index(type(c))))
 
 
-def _tolerances(setup: Setup):
+def setup_tolerances(setup: Setup) -> ToleranceSet:
+    """The toleranced parameters of a setup's problem and variant."""
     designed = frozenset(int(i) for i in setup.space.indices)
     return tolerance_set(setup.system, setup.problem.tolerances, designed)
 
@@ -81,7 +82,7 @@ def _robust_structure(setup: Setup) -> RobustStructure | None:
     robust = setup.settings.robust
     if robust is None or setup.problem.tolerances is None:
         return None
-    parameters = tuple((t.index, t.relative) for t in _tolerances(setup).parameters)
+    parameters = tuple((t.index, t.relative) for t in setup_tolerances(setup).parameters)
     return RobustStructure(robust.method, parameters) if parameters else None
 
 
@@ -510,7 +511,7 @@ def _numbers(
 
 def _robust_numbers(setup: Setup, structure: Structure) -> dict[str, np.ndarray | float]:
     """The tolerances' half-widths and c = k sigma_u of the sigma rows."""
-    tolerances = _tolerances(setup)
+    tolerances = setup_tolerances(setup)
     assert tuple(t.index for t in tolerances.parameters) == tuple(
         index for index, _ in structure.robust.parameters
     )
