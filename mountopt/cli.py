@@ -97,6 +97,14 @@ def out_option(files: str, default: str = "results/<problem file stem>/"):
     )
 
 
+scheduler_option = click.option(
+    "--scheduler",
+    help="Run the batch work on a dask.distributed cluster: `local:N` starts N worker "
+    "processes on this machine, any other value is a scheduler's address "
+    "(tcp://host:8786). Same seed, same results as without it. Needs "
+    "pip install 'mountopt[distributed]'.",
+)
+
 variant_option = click.option(
     "--variant", help="The variant to use (default: the first in the file)."
 )
@@ -470,6 +478,7 @@ def _numbers(option: str, value: str) -> list[float]:
     help="Stiffness components to scale (the mounts' local axes).",
 )
 @out_option("sweep.csv and one figure per direction, sweep_<direction>.png (like Figs. 4-6)")
+@scheduler_option
 @json_option
 def sweep(
     problem: str,
@@ -478,6 +487,7 @@ def sweep(
     mounts: str | None,
     directions: str,
     out: str | None,
+    scheduler: str | None,
     as_json: bool,
 ) -> None:
     """Natural frequencies as one mount stiffness component is scaled (Figs. 4-6).
@@ -487,17 +497,20 @@ def sweep(
     order, and each frequency is shown divided by its nominal value.
     """
     from .output import studies as output
+    from .parallel import executor
     from .studies import sweep as sweep_study
 
     loaded = _load(problem)
-    result = sweep_study.stiffness_sweep(
-        loaded,
-        variant,
-        _numbers("--factors", factors),
-        _names(mounts),
-        _names(directions),
-        _progress("sweep", enabled=not as_json),
-    )
+    with executor(scheduler) as runner:
+        result = sweep_study.stiffness_sweep(
+            loaded,
+            variant,
+            _numbers("--factors", factors),
+            _names(mounts),
+            _names(directions),
+            _progress("sweep", enabled=not as_json),
+            runner,
+        )
     written = output.write_sweep(result, _out(out, problem))
     _emit(output.sweep_document(result), output.format_sweep(result) + _wrote(written), as_json)
 
@@ -527,6 +540,7 @@ def sweep(
     help="local: also the derivatives by the mount positions (Hz per mm).",
 )
 @out_option("sensitivity_<method>.csv and its Pareto charts (like Fig. 7)")
+@scheduler_option
 @json_option
 def sensitivity(
     problem: str,
@@ -536,6 +550,7 @@ def sensitivity(
     seed: int,
     positions: bool,
     out: str | None,
+    scheduler: str | None,
     as_json: bool,
 ) -> None:
     """How the powertrain modes' frequencies and decoupling rates depend on the mounts (Fig. 7).
@@ -558,9 +573,17 @@ def sensitivity(
             output.format_local_sensitivity(result),
         )
     else:
-        result = sensitivity_study.sobol_sensitivity(
-            loaded, variant, samples, seed, progress=_progress("sobol", enabled=not as_json)
-        )
+        from .parallel import executor
+
+        with executor(scheduler) as runner:
+            result = sensitivity_study.sobol_sensitivity(
+                loaded,
+                variant,
+                samples,
+                seed,
+                progress=_progress("sobol", enabled=not as_json),
+                executor=runner,
+            )
         written = output.write_sobol(result, folder)
         document, text = output.sobol_document(result), output.format_sobol(result)
     _emit(document, text + _wrote(written), as_json)
@@ -750,15 +773,6 @@ def tra(problem: str, variant: str | None, out: str | None, as_json: bool) -> No
     result = analyse_tra(system)
     written = output.write_tra(result, system, _out(out, problem))
     _emit(output.tra_document(result), output.format_tra(result) + _wrote(written), as_json)
-
-
-scheduler_option = click.option(
-    "--scheduler",
-    help="Run the batch work on a dask.distributed cluster: `local:N` starts N worker "
-    "processes on this machine, any other value is a scheduler's address "
-    "(tcp://host:8786). Same seed, same results as without it. Needs "
-    "pip install 'mountopt[distributed]'.",
-)
 
 
 @main.command()

@@ -15,7 +15,7 @@ from __future__ import annotations
 import hashlib
 import pickle
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
@@ -28,13 +28,19 @@ LOCAL_PREFIX = "local:"
 INSTALL_HINT = "pip install 'mountopt[distributed]' (or: pip install 'dask[distributed]')"
 
 
+Progress = Callable[[list], Iterable]
+
+
 class Executor(ABC):
-    """Runs a function on each item of a list, and returns the results in the list's order."""
+    """Runs a function on each item of a list, and returns the results in the list's order.
+    `progress` wraps the items as they finish (a progress bar)."""
 
     workers: int = 1
 
     @abstractmethod
-    def map(self, function: Callable[[T], R], items: Sequence[T]) -> list[R]: ...
+    def map(
+        self, function: Callable[[T], R], items: Sequence[T], progress: Progress | None = None
+    ) -> list[R]: ...
 
     def describe(self) -> str:
         return "in this process"
@@ -43,8 +49,10 @@ class Executor(ABC):
 class InProcess(Executor):
     """The tasks one after another in this process (each may use threads of its own)."""
 
-    def map(self, function: Callable[[T], R], items: Sequence[T]) -> list[R]:
-        return [function(item) for item in items]
+    def map(
+        self, function: Callable[[T], R], items: Sequence[T], progress: Progress | None = None
+    ) -> list[R]:
+        return [function(item) for item in (progress or list)(list(items))]
 
 
 class DaskExecutor(Executor):
@@ -54,10 +62,17 @@ class DaskExecutor(Executor):
         self.client, self.label = client, label
         self.workers = max(1, len(client.scheduler_info().get("workers", {})))
 
-    def map(self, function: Callable[[T], R], items: Sequence[T]) -> list[R]:
+    def map(
+        self, function: Callable[[T], R], items: Sequence[T], progress: Progress | None = None
+    ) -> list[R]:
         if not items:
             return []
         futures = self.client.map(function, list(items), pure=False)
+        if progress is not None:  # as they finish; the results still in the items' order
+            from distributed import as_completed
+
+            for _ in progress(list(as_completed(futures))):
+                pass
         return self.client.gather(futures)
 
     def describe(self) -> str:

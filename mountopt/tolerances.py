@@ -13,7 +13,6 @@ nothing in the variant), zero stiffnesses that no design variable sets, zero tol
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import product
 
 import numpy as np
 
@@ -144,14 +143,28 @@ CORNER_LIMIT = 1 << 16  # every corner up to 16 parameters; beyond, a sample of 
 
 @dataclass(frozen=True)
 class Corners:
-    """Corners of the tolerance box, u_i = +-1: all of them, or a seeded sample."""
+    """Corners of the tolerance box, u_i = +-1: all of them, or a seeded sample, each as the
+    code whose bits (the first parameter the highest) are 1 where u_i = +1."""
 
-    deviations: np.ndarray  # (count, k)
-    total: int  # 2^k
+    codes: np.ndarray  # (count,) int64, ascending
+    size: int  # k
+
+    @property
+    def total(self) -> int:
+        return 1 << self.size
 
     @property
     def complete(self) -> bool:
-        return len(self.deviations) == self.total
+        return len(self.codes) == self.total
+
+    def __len__(self) -> int:
+        return len(self.codes)
+
+
+def corner_deviations(codes: np.ndarray, size: int) -> np.ndarray:
+    """(count, k): u of each corner code."""
+    bits = (np.asarray(codes, np.int64)[:, None] >> np.arange(size - 1, -1, -1)) & 1
+    return np.where(bits == 1, 1.0, -1.0)
 
 
 def corners(size: int, rng: np.random.Generator, limit: int = CORNER_LIMIT) -> Corners:
@@ -159,11 +172,8 @@ def corners(size: int, rng: np.random.Generator, limit: int = CORNER_LIMIT) -> C
     corners drawn at random (seeded)."""
     total = 1 << size
     if total <= limit:
-        every = np.array(list(product((-1.0, 1.0), repeat=size))).reshape(total, size)
-        return Corners(every, total)
+        return Corners(np.arange(total, dtype=np.int64), size)
     chosen: set[int] = set()
     while len(chosen) < limit:
         chosen.update(int(c) for c in rng.integers(0, total, limit - len(chosen), dtype=np.int64))
-    codes = np.array(sorted(chosen), np.int64)
-    bits = (codes[:, None] >> np.arange(size - 1, -1, -1)) & 1
-    return Corners(np.where(bits == 1, 1.0, -1.0), total)
+    return Corners(np.array(sorted(chosen), np.int64), size)

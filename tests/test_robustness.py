@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ from conftest import ROOT, run_cli
 from mountopt.errors import InputError
 from mountopt.schema import load_problem, problem_from_document
 from mountopt.studies.robustness import robustness
-from mountopt.tolerances import corners
+from mountopt.tolerances import corner_deviations, corners
 
 MASS, STIFFNESS = 100.0, 100.0  # kg, N/mm: f0 = sqrt(1e5 / 100) / 2 pi = 5.033 Hz
 F0 = math.sqrt(STIFFNESS * 1e3 / MASS) / (2 * math.pi)
@@ -109,11 +110,14 @@ def test_corners_and_the_worst_sample():
 def test_a_corner_sample_is_distinct_and_seeded():
     rng = np.random.default_rng(0)
     sample = corners(20, rng, limit=500)
-    assert sample.total == 2**20 and len(sample.deviations) == 500 and not sample.complete
-    assert len({row.tobytes() for row in sample.deviations}) == 500
+    assert sample.total == 2**20 and len(sample) == 500 and not sample.complete
+    deviations = corner_deviations(sample.codes, 20)
+    assert len({row.tobytes() for row in deviations}) == 500
     again = corners(20, np.random.default_rng(0), limit=500)
-    assert np.array_equal(sample.deviations, again.deviations)
-    assert set(np.unique(sample.deviations)) == {-1.0, 1.0}
+    assert np.array_equal(sample.codes, again.codes)
+    assert set(np.unique(deviations)) == {-1.0, 1.0}
+    every = corner_deviations(corners(3, rng).codes, 3)  # all 8, the first parameter slowest
+    assert every.tolist()[:2] == [[-1, -1, -1], [-1, -1, 1]] and len({*map(tuple, every)}) == 8
 
 
 def test_the_same_seed_gives_the_same_samples_whatever_the_count():
@@ -143,7 +147,7 @@ def test_the_nominal_oem_optimum_keeps_band_and_separation_in_about_16_percent()
 
 def test_without_tolerances_or_constraints_it_says_which_field(oem):
     with pytest.raises(InputError, match=r"^tolerances: "):
-        robustness(oem, samples=10)
+        robustness(replace(oem, tolerances=None), samples=10)
     problem = problem_from_document(single_dof((4.9, 5.2)))
     with pytest.raises(InputError, match=r"^samples: "):
         robustness(problem, samples=0)
@@ -189,5 +193,6 @@ def test_the_command_names_the_field_of_bad_input(tmp_path):
     assert run.returncode == 2
     assert "tolerances.stiffness_percent.sprng: unknown mount 'sprng'" in run.stderr
     assert "Traceback" not in run.stderr and not list(tmp_path.glob("robustness*"))
-    run = run_cli("robustness", ROOT / "problems" / "oem.yaml", "--out", tmp_path)
-    assert run.returncode == 2 and "tolerances:" in run.stderr
+    path.write_text(yaml.safe_dump({**single_dof((4.9, 5.2)), "tolerances": None}))
+    run = run_cli("robustness", path, "--out", tmp_path)
+    assert run.returncode == 2 and "tolerances: the file gives no" in run.stderr

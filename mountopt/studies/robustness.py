@@ -26,7 +26,14 @@ from ..errors import InputError
 from ..model import problem_parameters
 from ..parallel import Executor, InProcess, digest, kept
 from ..problem import Problem
-from ..tolerances import Corners, ToleranceSet, corners, frequency_dependence, tolerance_set
+from ..tolerances import (
+    Corners,
+    ToleranceSet,
+    corner_deviations,
+    corners,
+    frequency_dependence,
+    tolerance_set,
+)
 
 CHUNK = 16_384  # samples per task
 CORNER_STREAM = 2**32 - 1  # the corner sample's generator: [seed, this], apart from the chunks
@@ -134,8 +141,9 @@ def monte_carlo_chunk(task: tuple[Study, int, int]) -> Chunk:
 
 
 def corner_chunk(task: tuple[Study, np.ndarray]) -> Chunk:
-    study, deviations = task
-    return evaluate(study, deviations)
+    """The corners of the given codes (see `tolerances.Corners`)."""
+    study, codes = task
+    return evaluate(study, corner_deviations(codes, len(study.tolerances)))
 
 
 # --- the result ---------------------------------------------------------------------------
@@ -318,7 +326,7 @@ def robustness(
     corner_rates = None
     if with_corners:
         box: Corners = corners(len(tolerances), np.random.default_rng([seed, CORNER_STREAM]))
-        parts = [box.deviations[s : s + CHUNK] for s in range(0, len(box.deviations), CHUNK)]
+        parts = [box.codes[s : s + CHUNK] for s in range(0, len(box), CHUNK)]
         corner_chunks = executor.map(corner_chunk, [(study, part) for part in parts])
         corner_rates = _rates(corner_chunks, setup, criteria, _offsets(corner_chunks), False)
         if not chunks:

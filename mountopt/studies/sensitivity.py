@@ -20,6 +20,7 @@ from ..analysis.modal import analyse, batch_analysis, batch_body_modes, body_mod
 from ..design import design_space
 from ..errors import InputError
 from ..model import System, build_system
+from ..parallel import Executor, InProcess
 from ..problem import AXES, LOCAL_AXES, DesignVariable, Problem
 from ..units import FILE_UNITS, N_PER_MM
 from .sweep import powertrain_mounts
@@ -195,11 +196,13 @@ def sobol_sensitivity(
     seed: int = 0,
     variables: tuple[DesignVariable, ...] | None = None,
     progress: Callable[[list], Iterable] | None = None,
+    executor: Executor | None = None,
 ) -> SobolResult:
     """Sobol indices of the powertrain modes' frequencies and rates over the variables' box.
 
     `samples` is the base sample count N of Saltelli's scheme (a power of 2); the model runs
-    N (D + 2) times, in batches.
+    N (D + 2) times, in batches (on `executor`, default in this process: the same numbers
+    either way).
     """
     if samples < 2 or samples & (samples - 1):
         raise InputError([f"samples: must be a power of 2 of at least 2, got {samples}"])
@@ -220,7 +223,7 @@ def sobol_sensitivity(
     unit = sobol_sample.sample(definition, samples, calc_second_order=False, seed=seed)
     parameters = np.tile(system.parameters.nominal, (len(unit), 1))
     parameters[:, space.indices] = space.lower + unit * space.span
-    directions, frequencies, rates = _batched(system, parameters, problem.powertrain, progress)
+    directions, frequencies, rates = _batched(problem, variant, parameters, progress, executor)
     first, total, first_conf, total_conf = {}, {}, {}, {}
     for kind, values in (("frequency", frequencies), ("decoupling", rates)):
         for a, direction in enumerate(directions):
@@ -249,21 +252,34 @@ def sobol_sensitivity(
     )
 
 
+SOBOL_CHUNK = 8192  # model runs per task
+
+
+def sobol_chunk(task: tuple[Problem, str | None, np.ndarray]):
+    """The powertrain modes of a chunk of parameter vectors (a task: it may run anywhere)."""
+    problem, variant, parameters = task
+    system = build_system(problem, variant)
+    return batch_body_modes(batch_analysis(system, parameters), problem.powertrain)
+
+
 def _batched(
-    system: System,
+    problem: Problem,
+    variant: str | None,
     parameters: np.ndarray,
-    body: str,
     progress: Callable[[list], Iterable] | None,
-    chunk: int = 8192,
+    executor: Executor | None = None,
 ):
-    starts = list(range(0, len(parameters), chunk))
-    frequencies, rates, directions = [], [], ()
-    for start in (progress or (lambda items: items))(starts):
-        batch = batch_analysis(system, parameters[start : start + chunk])
-        directions, f, r = batch_body_modes(batch, body)
-        frequencies.append(f)
-        rates.append(r)
-    return directions, np.concatenate(frequencies), np.concatenate(rates)
+    tasks = [
+        (problem, variant, parameters[start : start + SOBOL_CHUNK])
+        for start in range(0, len(parameters), SOBOL_CHUNK)
+    ]
+    parts = (executor or InProcess()).map(sobol_chunk, tasks, progress)
+    directions = parts[0][0]
+    return (
+        directions,
+        np.concatenate([f for _, f, _ in parts]),
+        np.concatenate([r for _, _, r in parts]),
+    )
 
 
 def sobol_rows(result: SobolResult) -> tuple[list[str], list[list]]:

@@ -15,6 +15,7 @@ import numpy as np
 from ..analysis.modal import analyse, body_modes, mac
 from ..errors import InputError
 from ..model import System, build_system
+from ..parallel import Executor, InProcess
 from ..problem import LOCAL_AXES, Problem
 
 PAPER_FACTORS = (0.1, 0.5, 1.0, 2.0, 5.0, 10.0)
@@ -80,6 +81,21 @@ def _track(system: System, p: np.ndarray, shapes: np.ndarray) -> tuple[np.ndarra
     return result.frequencies_hz[cols[order]], macs[rows[order], cols[order]]
 
 
+def sweep_case(task: tuple) -> SweepCase:
+    """One stiffness component at every factor (a task: it may run anywhere)."""
+    problem, variant, mount, component, factors, shapes = task
+    system = build_system(problem, variant)
+    index = system.parameters.index(f"mounts.{mount}.stiffness.{component}")
+    frequencies, macs = [], []
+    for factor in factors:
+        p = system.parameters.nominal.copy()
+        p[index] *= factor
+        f, m = _track(system, p, shapes)
+        frequencies.append(f)
+        macs.append(m)
+    return SweepCase(mount, component, np.array(frequencies), np.array(macs))
+
+
 def stiffness_sweep(
     problem: Problem,
     variant: str | None = None,
@@ -87,8 +103,10 @@ def stiffness_sweep(
     mounts: Iterable[str] | None = None,
     directions: Iterable[str] = LOCAL_AXES,
     progress: Callable[[list], Iterable] | None = None,
+    executor: Executor | None = None,
 ) -> SweepResult:
-    """Scales each chosen stiffness component by each factor, the others nominal."""
+    """Scales each chosen stiffness component by each factor, the others nominal; one task
+    per component (on `executor`, default in this process)."""
     factors = check_factors(factors)
     mount_names = check_choices(
         "mounts",
@@ -98,22 +116,11 @@ def stiffness_sweep(
     )
     axes = check_choices("directions", directions, LOCAL_AXES, "direction")
     system = build_system(problem, variant)
-    nominal = system.parameters.nominal
     reference = analyse(system)
     tracked = body_modes(reference, problem.powertrain)
     shapes = reference.shapes[:, [t.mode_index for t in tracked]]
-    jobs = [(m, c) for m in mount_names for c in axes]
-    cases = []
-    for mount, component in (progress or (lambda items: items))(jobs):
-        index = system.parameters.index(f"mounts.{mount}.stiffness.{component}")
-        frequencies, macs = [], []
-        for factor in factors:
-            p = nominal.copy()
-            p[index] *= factor
-            f, m = _track(system, p, shapes)
-            frequencies.append(f)
-            macs.append(m)
-        cases.append(SweepCase(mount, component, np.array(frequencies), np.array(macs)))
+    jobs = [(problem, variant, m, c, factors, shapes) for m in mount_names for c in axes]
+    cases = (executor or InProcess()).map(sweep_case, jobs, progress)
     return SweepResult(
         problem=problem.name,
         variant=system.variant.name,
