@@ -30,6 +30,7 @@ TARGET_BATCH_PER_S = 50_000.0
 TARGET_SOLVE_PROCESS_S = 2.0
 TARGET_FRF_TO_COMPARE = 1.5
 TARGET_SEARCH_HIT_RATE = 0.95
+TARGET_MONTE_CARLO_SAMPLES = 1_000_000
 SAME_OBJECTIVE = 1e-6  # F1 "at least as good" within this
 
 
@@ -123,7 +124,22 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
         },
         _frf_target(document["startup"]["frf_vs_compare"]),
         _search_target(document["search"]),
+        _monte_carlo_target(document["monte_carlo"]),
     ]
+
+
+def _monte_carlo_target(section: dict[str, Any]) -> dict[str, Any]:
+    local = section["in_process"]
+    same = all(run["same_as_in_process"] for run in section["dask"]["runs"])
+    return {
+        "name": "monte_carlo",
+        "target": f"{TARGET_MONTE_CARLO_SAMPLES:,} Monte Carlo samples of the 12-DOF oem "
+        "batched on 2 cores, in a stated time; dask workers give the same numbers",
+        "measured": f"{local['samples']:,} samples in {local['time_s']:.1f} s "
+        f"({local['per_s']:,.0f} / s); dask runs " + ("the same" if same else "DIFFERENT"),
+        "value": local["time_s"],
+        "met": bool(local["samples"] >= TARGET_MONTE_CARLO_SAMPLES and same),
+    }
 
 
 def _search_target(section: dict[str, Any]) -> dict[str, Any]:
@@ -173,6 +189,7 @@ def run(quick: bool, environment: dict[str, str]) -> dict[str, Any]:
         ("scaled_vs_unscaled", "scaled against unscaled", None),
         ("scaling", "2. cost against problem size", sections.scaling),
         ("batch", "batch modal analysis", sections.batch),
+        ("monte_carlo", "the Monte Carlo of the tolerances", sections.monte_carlo),
         ("search", "3. the global search: hit rates on random problems", sections.global_search),
     )
     load = {"start": os.getloadavg()[0]}

@@ -289,6 +289,41 @@ def throughput(batch: dict[str, Any]) -> list[str]:
     ]
 
 
+def monte_carlo(section: dict[str, Any]) -> list[str]:
+    local = section["in_process"]
+    rows = [
+        [
+            "in this process (`batch_analysis` on 2 threads)",
+            f"{local['samples']:,}",
+            f"{local['time_s']:.2f}",
+            f"{local['per_s']:,.0f}",
+            "-",
+        ]
+    ]
+    for run in section["dask"]["runs"]:
+        rows.append(
+            [
+                f"`--scheduler local:{run['workers']}`",
+                f"{section['dask']['samples']:,}",
+                f"{run['time_s']:.2f}",
+                f"{run['per_s']:,.0f}",
+                "yes" if run["same_as_in_process"] else "NO",
+            ]
+        )
+    criteria = ", ".join(f"{k} {100 * v:.2f} %" for k, v in local["criteria"].items())
+    return [
+        "## Monte Carlo of the tolerances",
+        "",
+        f"oem.yaml's nominal optimum under {local['tolerances']} ({local['parameters']} "
+        f"toleranced stiffnesses), band and separation checked in every sample: pass rate "
+        f"{100 * local['pass_rate']:.2f} % ({criteria}). On {section['cores']} cores; dask "
+        "workers are local processes of one thread each, which run the same seeded chunks.",
+        "",
+        *table(["run", "samples", "time (s)", "samples / s", "same results"], rows),
+        "",
+    ]
+
+
 SEARCH_LABELS = {
     "single": "one solve from the initial design (`--local`)",
     "starts_16": "search, at most 16 starts (`--starts 16`)",
@@ -385,6 +420,7 @@ def render(document: dict[str, Any]) -> str:
         *scaling_comparison(document["scaled_vs_unscaled"]),
         *scaling(document["scaling"]),
         *throughput(document["batch"]),
+        *monte_carlo(document["monte_carlo"]),
         *search(document["search"]),
         *startup(document["startup"]),
         "## Reproduce",

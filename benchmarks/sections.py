@@ -61,6 +61,9 @@ class Budget:
     search_sizes: tuple[int, ...] = (1, 2, 3)  # bodies: 6, 12 and 18 DOF
     reference_starts: int = 256
     startup_repeats: int = 5
+    monte_carlo_samples: int = 1_000_000  # the tolerances' Monte Carlo, in this process
+    dask_samples: int = 200_000  # per run on 1, 2 and 4 local dask workers
+    dask_workers: tuple[int, ...] = (1, 2, 4)
 
 
 QUICK = Budget(
@@ -77,6 +80,9 @@ QUICK = Budget(
     search_sizes=(1,),
     reference_starts=8,
     startup_repeats=1,
+    monte_carlo_samples=20_000,
+    dask_samples=20_000,
+    dask_workers=(1, 2),
 )
 
 
@@ -391,6 +397,68 @@ def batch(budget: Budget, log: Callable[[str], None]) -> dict[str, Any]:
         "loop_per_s": budget.loop_designs / loop.median,
         "speedup": (budget.batch_designs / analysis.median) / (budget.loop_designs / loop.median),
         "max_relative_frequency_difference": float(agreement),
+    }
+
+
+# --- the Monte Carlo of the tolerances -----------------------------------------------------
+
+
+def _rates(result) -> dict[str, Any]:
+    rates = result.monte_carlo
+    return {
+        "pass_rate": rates.pass_rate,
+        "criteria": {c.key: c.pass_rate for c in rates.criteria},
+    }
+
+
+def monte_carlo(budget: Budget, log: Callable[[str], None]) -> dict[str, Any]:
+    """oem.yaml's +-10 % uniform tolerances on its 21 stiffnesses at the nominal optimum
+    (results/oem/optimized.yaml): the million samples in this process (2 threads), then the
+    same seeded work on 1, 2 and 4 local dask workers, checked equal."""
+    from mountopt.parallel import executor
+    from mountopt.schema import load_problem
+    from mountopt.studies.robustness import robustness
+
+    problem = load_problem(OEM)
+    design = load_problem(ROOT / "results" / "oem" / "optimized.yaml")
+    robustness(problem, design, samples=20_000)  # warm-up: the reduced functions built
+    samples = budget.monte_carlo_samples
+    log(f"  {samples:,} samples in this process")
+    elapsed, result = timed(lambda: robustness(problem, design, samples=samples, seed=0))
+    local = {
+        "samples": samples,
+        "parameters": len(result.tolerances),
+        "tolerances": result.tolerances.describe(),
+        "time_s": elapsed,
+        "per_s": samples / elapsed,
+        **_rates(result),
+    }
+    reference = robustness(problem, design, samples=budget.dask_samples, seed=1)
+    runs = []
+    for workers in budget.dask_workers:
+        with executor(f"local:{workers}") as runner:
+            robustness(problem, design, samples=workers * 16_384, executor=runner)  # warm-up
+            log(f"  {budget.dask_samples:,} samples on {workers} local dask workers")
+            elapsed, on_dask = timed(
+                lambda runner=runner: robustness(
+                    problem, design, samples=budget.dask_samples, seed=1, executor=runner
+                )
+            )
+        runs.append(
+            {
+                "workers": workers,
+                "time_s": elapsed,
+                "per_s": budget.dask_samples / elapsed,
+                "same_as_in_process": bool(
+                    np.array_equal(on_dask.frequencies_hz, reference.frequencies_hz)
+                    and _rates(on_dask) == _rates(reference)
+                ),
+            }
+        )
+    return {
+        "in_process": local,
+        "dask": {"samples": budget.dask_samples, "runs": runs},
+        "cores": os.cpu_count(),
     }
 
 

@@ -34,6 +34,7 @@ SECTIONS = (
     "### Scaled against unscaled formulation",
     "## 2. Cost against problem size",
     "## Batch evaluation",
+    "## Monte Carlo of the tolerances",
     "## 3. The global search",
     "## Start-up",
 )
@@ -78,7 +79,11 @@ def test_the_quick_benchmark_writes_json_with_every_section(quick_run):
     assert {"default@all", "single@all", "starts_16@all", "evolution@all"} <= set(search["summary"])
     assert search["oem"]["status"] == "optimal"
     names = {t["name"] for t in document["targets"]}
-    assert TARGETS | {"solve_process", "frf_process", "search_hit_rate"} == names
+    assert TARGETS | {"solve_process", "frf_process", "search_hit_rate", "monte_carlo"} == names
+    carlo = document["monte_carlo"]
+    assert carlo["in_process"]["samples"] == 20_000
+    assert [run["workers"] for run in carlo["dask"]["runs"]] == [1, 2]
+    assert all(run["same_as_in_process"] for run in carlo["dask"]["runs"])
     assert all(isinstance(t["met"], bool) for t in document["targets"])
 
 
