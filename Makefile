@@ -37,6 +37,10 @@ reproduce: install
 	$(BIN)/mountopt solve $(OEM) --out $(OUT)
 	$(BIN)/mountopt solve $(OEM) --solver sqpmethod --out $(OUT)/sqpmethod
 	$(BIN)/mountopt pareto $(OEM) --out $(OUT)
+	$(BIN)/mountopt robustness $(OEM) --design $(OUT)/optimized.yaml --samples 100000 --corners --out $(OUT) > /dev/null
+	$(BIN)/mountopt solve $(OEM) --robust worst_case --out $(OUT)/robust > /dev/null
+	$(BIN)/mountopt robustness $(OEM) --design $(OUT)/robust/optimized.yaml --samples 100000 --corners --out $(OUT)/robust > /dev/null
+	$(BIN)/mountopt solve $(OEM) --robust sigma --out $(OUT)/robust_sigma > /dev/null
 
 export: install
 	$(BIN)/mountopt export problems/oem.yaml --format all
