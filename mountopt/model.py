@@ -14,9 +14,21 @@ about the vehicle axes. A point r of body B moves by `P(r - cg_B) q_B` with
 `T' diag(ku, kv, kw) T`, so it adds `A' T' diag(k) T A` to K with `A = [P_A, -P_B]`. Ground and
 held bodies do not move, so their columns are left out. D is the structural (hysteretic)
 damping matrix, the same sum weighted by each element's loss factor: the complex stiffness is
-`K + i D`. K_s is the same sum with each element's static stiffness, `f * k` per local axis
-with f the mount's `static_stiffness / stiffness` (or 1 / the problem's dynamic-to-static
-ratio): the modal analysis uses K, the static analysis K_s.
+`K + i D`.
+
+Every element is a sum of springs `A_s' (K'_s + i K''_s) A_s` (see `element_springs`):
+- a mount: the translational spring above, k (1 + i eta) per local axis (or its table or fluid
+  at f, `dynamic.py`), in series with a lossless attachment ka where it has one
+  (`k* ka / (k* + ka)`), and a rotational spring on the relative rotation `theta_A - theta_B`
+  with `T' diag(k_tu, k_tv, k_tw) T (1 + i eta)`;
+- a torque rod from r1 (on A) to r2 (on B): `delta = P(r1 - cg_A) q_A - P(r2 - cg_B) q_B`
+  with the axial stiffness `k d d' / (d' d) (1 + i eta)`, `d = r2 - r1`, `k = k1 k2 / (k1 + k2)`.
+
+K_s is the same sum with each element's static stiffness, `f * k` per local axis with f the
+mount's `static_stiffness / stiffness` (or 1 / the problem's dynamic-to-static ratio); the same
+f scales the rotational stiffness about each axis, a rod's bushings take 1 / the ratio, and an
+attachment (a bracket) is as stiff statically as dynamically. The modal analysis uses K, the
+static analysis K_s.
 """
 
 from __future__ import annotations
@@ -43,6 +55,7 @@ from .problem import (
     LOCAL_AXES,
     Mount,
     Problem,
+    Rod,
     Variant,
     inertia_tensor,
 )
@@ -100,6 +113,39 @@ def _named_values(problem: Problem) -> list[tuple[str, float]]:
         values += [
             (f"{prefix}.static_factor.{a}", f)
             for a, f in zip(LOCAL_AXES, static_factors(problem, mount), strict=True)
+        ]
+        values += _element_values(mount)
+    for rod in problem.rods:
+        values += _element_values(rod)
+        values.append((f"mounts.{rod.name}.static_factor", 1.0 / problem.stiffness_ratio))
+    return values
+
+
+ROD_ENDS = ("end1", "end2")
+
+
+def _element_values(element: Mount | Rod) -> list[tuple[str, float]]:
+    """The parameters of the rotational stiffness, attachments and torque rods."""
+    prefix = f"mounts.{element.name}"
+    if isinstance(element, Rod):
+        values = [
+            (f"{prefix}.{end}.{a}", c)
+            for end, point in zip(ROD_ENDS, element.ends, strict=True)
+            for a, c in zip(AXES, point, strict=True)
+        ]
+        values += [
+            (f"{prefix}.rod_stiffness.{end}", k)
+            for end, k in zip(ROD_ENDS, element.stiffness, strict=True)
+        ]
+        return [*values, (f"{prefix}.loss_factor", element.loss_factor)]
+    values = [
+        (f"{prefix}.rotational_stiffness.{a}", k)
+        for a, k in zip(LOCAL_AXES, element.rotational_stiffness, strict=True)
+    ]
+    if element.attachment_stiffness is not None:
+        values += [
+            (f"{prefix}.attachment_stiffness.{a}", k)
+            for a, k in zip(LOCAL_AXES, element.attachment_stiffness, strict=True)
         ]
     return values
 
@@ -163,25 +209,27 @@ def assemble_full(problem: Problem, parameters: ParameterVector, p) -> tuple[ca.
     lookup = _Lookup(parameters, p)
     size = 6 * len(problem.bodies)
     column = _columns(problem)
-    mass = ca.SX.zeros(size, size)
+    mass = ca.SX(size, size)
     for body in problem.bodies:
         prefix = f"bodies.{body.name}"
         start = column[body.name]
         mass[start : start + 6, start : start + 6] = body_mass_matrix(
             lookup[f"{prefix}.mass"], lookup.vector(f"{prefix}.inertia", INERTIA_KEYS)
         )
-    stiffness = ca.SX.zeros(size, size)
-    damping = ca.SX.zeros(size, size)
-    static = ca.SX.zeros(size, size)
+    stiffness = ca.SX(size, size)
+    damping = ca.SX(size, size)
+    static = ca.SX(size, size)
     local_maps, static_local = [], []
-    for mount in problem.mounts:
-        part = element_parts(problem, lookup, mount.name, column, size)
-        element = part.deflection.T @ part.stiffness @ part.deflection
-        stiffness += element
-        damping += lookup[f"mounts.{mount.name}.loss_factor"] * element
-        static += part.local_map.T @ ca.diag(part.static_local) @ part.local_map
-        local_maps.append(part.local_map)
-        static_local.append(part.static_local)
+    for element in problem.elements:
+        for spring in element_springs(lookup, element, column, size):
+            deflection = spring.deflection
+            stiffness += deflection.T @ spring.real @ deflection
+            damping += deflection.T @ spring.imag @ deflection
+        for spring in element_springs(lookup, element, column, size, static=True):
+            static += spring.deflection.T @ spring.real @ spring.deflection
+        local_map, local_stiffness = static_local_parts(lookup, element, column, size)
+        local_maps.append(local_map)
+        static_local.append(local_stiffness)
     return mass, stiffness, damping, static, ca.vertcat(*local_maps), ca.vertcat(*static_local)
 
 
@@ -195,29 +243,45 @@ def _free_indices(problem: Problem, dofs: tuple[tuple[str, str], ...]) -> list[i
 
 
 @dataclass(frozen=True)
-class ElementParts:
-    """One element, symbolically: its deflection A from all body coordinates (3 x 6B, vehicle
-    axes), its stiffness in vehicle axes T' diag(k) T, its local deflection map T A and its
-    static stiffness along u, v, w."""
+class Spring:
+    """One spring of an element: the displacement of its point as part of the element's first
+    and of its second body (3 x size each, from all body coordinates; zero for ground), and
+    its complex stiffness `real + i imag` in vehicle axes (3 x 3). It adds
+    `(first - second)' (real + i imag) (first - second)` to K + i D."""
 
-    deflection: ca.SX
-    stiffness: ca.SX
-    local_map: ca.SX
-    static_local: ca.SX
+    first: ca.SX
+    second: ca.SX
+    real: ca.SX
+    imag: ca.SX
+
+    @property
+    def deflection(self) -> ca.SX:
+        return self.first - self.second
 
 
-def element_parts(
-    problem: Problem, lookup: _Lookup, name: str, column: dict[str, int], size: int
-) -> ElementParts:
-    prefix = f"mounts.{name}"
-    rotation = _rotation(lookup, prefix)
-    local = ca.vertcat(*lookup.vector(f"{prefix}.stiffness", LOCAL_AXES))
-    factors = ca.vertcat(*lookup.vector(f"{prefix}.static_factor", LOCAL_AXES))
-    first, second = element_ends(problem, lookup, name, column, size)
-    deflection = first - second
-    return ElementParts(
-        deflection, rotation.T @ ca.diag(local) @ rotation, rotation @ deflection, local * factors
-    )
+def _point_maps(lookup: _Lookup, element: Mount | Rod, points, column, size: int) -> list:
+    """`P(r - cg)` of the element's point on its first body and on its second (r may differ)."""
+    ends = []
+    for body, point in zip(element.connects, points, strict=True):
+        end = ca.SX(3, size)  # structural zeros: the body's columns only
+        if body != GROUND:
+            cg = ca.vertcat(*lookup.vector(f"bodies.{body}.cg", AXES))
+            start = column[body]
+            end[:, start : start + 6] = point_map(point - cg)
+        ends.append(end)
+    return ends
+
+
+def _rotation_maps(element: Mount, column, size: int) -> list:
+    """The rotations of the element's two bodies (3 x size each; zero for ground)."""
+    ends = []
+    for body in element.connects:
+        end = ca.SX(3, size)  # structural zeros: the body's columns only
+        if body != GROUND:
+            start = column[body] + 3
+            end[:, start : start + 3] = ca.SX.eye(3)
+        ends.append(end)
+    return ends
 
 
 def _rotation(lookup: _Lookup, prefix: str) -> ca.SX:
@@ -226,23 +290,123 @@ def _rotation(lookup: _Lookup, prefix: str) -> ca.SX:
     )
 
 
-def element_ends(
-    problem: Problem, lookup: _Lookup, name: str, column: dict[str, int], size: int
-) -> tuple[ca.SX, ca.SX]:
-    """The displacement of the element's point as part of its first and of its second body,
-    from all body coordinates (3 x size each; zero for ground). Their difference is the
-    element's deflection."""
-    prefix = f"mounts.{name}"
+def _in_series(real, imag, attachment) -> tuple:
+    """`k* ka / (k* + ka)` of a complex k* = real + i imag and a lossless attachment ka:
+    `1/k = 1/k* + 1/ka`, split into its real and imaginary parts."""
+    total = real + attachment
+    denominator = total**2 + imag**2
+    return (
+        attachment * (real * total + imag**2) / denominator,
+        attachment**2 * imag / denominator,
+    )
+
+
+LocalStiffness = tuple[list, list]  # k' and k'' along u, v, w
+
+
+def constant_local(lookup: _Lookup, element: Mount) -> LocalStiffness:
+    """k' = k and k'' = eta k along u, v, w: a mount's stiffness without frequency dependence."""
+    prefix = f"mounts.{element.name}"
+    stiffness = lookup.vector(f"{prefix}.stiffness", LOCAL_AXES)
+    loss = lookup[f"{prefix}.loss_factor"]
+    return list(stiffness), [loss * k for k in stiffness]
+
+
+def element_springs(
+    lookup: _Lookup,
+    element: Mount | Rod,
+    column: dict[str, int],
+    size: int,
+    local: LocalStiffness | None = None,
+    static: bool = False,
+) -> tuple[Spring, ...]:
+    """The springs of one element; the first is its translational spring, whose force is the
+    force through the element. `local` is a mount's translational k' and k'' along u, v, w
+    (default: constant, `constant_local`); the rotational stiffness and a rod's bushings are
+    constant, damped by the element's loss factor. `static` gives the static springs instead
+    (real only): each stiffness times its static factor, an attachment unchanged."""
+    prefix = f"mounts.{element.name}"
+    loss = 0.0 if static else lookup[f"{prefix}.loss_factor"]
+    if isinstance(element, Rod):
+        ends = [ca.vertcat(*lookup.vector(f"{prefix}.{end}", AXES)) for end in ROD_ENDS]
+        scale = lookup[f"{prefix}.static_factor"] if static else 1.0
+        axial = scale * _rod_stiffness(lookup, prefix) * _axis_projector(ends)
+        first, second = _point_maps(lookup, element, ends, column, size)
+        return (Spring(first, second, axial, loss * axial),)
     position = ca.vertcat(*lookup.vector(f"{prefix}.position", AXES))
-    ends = []
-    for body in problem.mount(name).connects:
-        end = ca.SX.zeros(3, size)
-        if body != GROUND:
-            cg = ca.vertcat(*lookup.vector(f"bodies.{body}.cg", AXES))
-            start = column[body]
-            end[:, start : start + 6] = point_map(position - cg)
-        ends.append(end)
-    return ends[0], ends[1]
+    rotation = _rotation(lookup, prefix)
+    factors = _static_factors(lookup, element, static)
+    real, imag = _mount_local(lookup, element, local, static)
+    first, second = _point_maps(lookup, element, (position, position), column, size)
+    torsion_local = lookup.vector(f"{prefix}.rotational_stiffness", LOCAL_AXES)
+    torsion_local = [f * k for f, k in zip(factors, torsion_local, strict=True)]
+    torsion = rotation.T @ ca.diag(ca.vertcat(*torsion_local)) @ rotation
+    turned_first, turned_second = _rotation_maps(element, column, size)
+    return (
+        Spring(
+            first,
+            second,
+            rotation.T @ ca.diag(ca.vertcat(*real)) @ rotation,
+            rotation.T @ ca.diag(ca.vertcat(*imag)) @ rotation,
+        ),
+        Spring(turned_first, turned_second, torsion, loss * torsion),
+    )
+
+
+def _static_factors(lookup: _Lookup, element: Mount, static: bool) -> list:
+    if not static:
+        return [1.0] * 3
+    return lookup.vector(f"mounts.{element.name}.static_factor", LOCAL_AXES)
+
+
+def _mount_local(
+    lookup: _Lookup, element: Mount, local: LocalStiffness | None, static: bool
+) -> LocalStiffness:
+    """k' and k'' along u, v, w of a mount's translational spring, with its attachment: the
+    static ones (`f k`, real), or `local` (default: constant)."""
+    prefix = f"mounts.{element.name}"
+    if static:
+        stiffness = lookup.vector(f"{prefix}.stiffness", LOCAL_AXES)
+        factors = _static_factors(lookup, element, static)
+        real, imag = [f * k for f, k in zip(factors, stiffness, strict=True)], [0.0] * 3
+    else:
+        real, imag = local if local is not None else constant_local(lookup, element)
+    if element.attachment_stiffness is None:
+        return real, imag
+    attachment = lookup.vector(f"{prefix}.attachment_stiffness", LOCAL_AXES)
+    parts = [_in_series(*values) for values in zip(real, imag, attachment, strict=True)]
+    return [part[0] for part in parts], [part[1] for part in parts]
+
+
+def _rod_stiffness(lookup: _Lookup, prefix: str):
+    k1, k2 = lookup.vector(f"{prefix}.rod_stiffness", ROD_ENDS)
+    return k1 * k2 / (k1 + k2)
+
+
+def _axis_projector(ends: list) -> ca.SX:
+    """d d' / (d' d) of the rod from end 1 to end 2."""
+    span = ends[1] - ends[0]
+    return (span @ span.T) / ca.dot(span, span)
+
+
+def static_local_parts(
+    lookup: _Lookup, element: Mount | Rod, column: dict[str, int], size: int
+) -> tuple[ca.SX, ca.SX]:
+    """An element's local deflection map (3 x size: along its u, v, w) and its static stiffness
+    along them, whose product is the static force through it: for a mount `T A` and
+    `f k` (in series with its attachment); for a rod, its axial stretch as the w row (u and v
+    rows zero) and its static axial stiffness."""
+    [spring, *_] = element_springs(lookup, element, column, size, static=True)
+    prefix = f"mounts.{element.name}"
+    if isinstance(element, Rod):
+        ends = [ca.vertcat(*lookup.vector(f"{prefix}.{end}", AXES)) for end in ROD_ENDS]
+        span = ends[1] - ends[0]
+        stretch = (span / ca.sqrt(ca.dot(span, span))).T @ spring.deflection
+        local_map = ca.vertcat(ca.SX.zeros(2, size), stretch)
+        axial = lookup[f"{prefix}.static_factor"] * _rod_stiffness(lookup, prefix)
+        return local_map, ca.vertcat(0, 0, axial)
+    real, _ = _mount_local(lookup, element, None, static=True)
+    return _rotation(lookup, prefix) @ spring.deflection, ca.vertcat(*real)
 
 
 @dataclass(frozen=True)
@@ -313,7 +477,7 @@ class System:
         static stiffness along u, v, w (E, 3)."""
         values = self.parameters.nominal if p is None else p
         maps, static = self.function(values)[4:]
-        count = len(self.problem.mounts)
+        count = len(self.problem.elements)
         return np.array(maps).reshape(count, 3, self.size), np.array(static).reshape(count, 3)
 
     def dof_index(self, body: str, direction: str) -> int:
@@ -373,13 +537,13 @@ class System:
         stacks = _mapped(self.element_function, self._values(p), frequencies)
         return [
             ElementMatrices(
-                mount.name,
+                element.name,
                 stacks[4 * i][0],
                 stacks[4 * i + 1][0],
                 stacks[4 * i + 2],
                 stacks[4 * i + 3],
             )
-            for i, mount in enumerate(self.problem.mounts)
+            for i, element in enumerate(self.problem.elements)
         ]
 
     def _values(self, p: np.ndarray | None) -> np.ndarray:
@@ -425,7 +589,7 @@ class Topology:
     """What fixes the symbolic M, K, D: bodies, elements and free DOFs; no numbers."""
 
     bodies: tuple[str, ...]
-    elements: tuple[tuple[str, tuple[str, str]], ...]  # (mount name, the bodies it joins)
+    elements: tuple[tuple[str, tuple[str, str], str], ...]  # (name, the bodies it joins, kind)
     dofs: tuple[tuple[str, str], ...]
     dynamics: tuple[ElementDynamics, ...] = ()  # per element: its frequency dependence
 
@@ -434,12 +598,19 @@ class Topology:
         return any(d.frequency_dependent for d in self.dynamics)
 
 
+def element_kind(element: Mount | Rod) -> str:
+    """What fixes an element's expressions: "mount", "attached mount" or "rod"."""
+    if isinstance(element, Rod):
+        return "rod"
+    return "mount" if element.attachment_stiffness is None else "attached mount"
+
+
 def topology(problem: Problem, variant: Variant) -> Topology:
     return Topology(
         bodies=problem.body_names,
-        elements=tuple((mount.name, mount.connects) for mount in problem.mounts),
+        elements=tuple((e.name, e.connects, element_kind(e)) for e in problem.elements),
         dofs=variant.free_dofs(problem.body_names),
-        dynamics=tuple(dynamics_of(mount) for mount in problem.mounts),
+        dynamics=tuple(dynamics_of(element) for element in problem.elements),
     )
 
 
@@ -452,12 +623,22 @@ def system_function(problem: Problem, shape: Topology) -> ca.Function:
     return SYSTEM_FUNCTIONS.get(shape, lambda: _build_function(problem, shape))
 
 
-def _build_function(problem: Problem, shape: Topology) -> ca.Function:
+# The symbolic M, K, D over every body's coordinates, per bodies and elements (and their
+# dynamics, which add parameters): the variants of a problem differ only in the free DOFs, so
+# they share one assembly (its cost grows with the elements, a variant's slice of it does not).
+ASSEMBLIES: StructureCache[tuple[ca.SX, tuple[ca.SX, ...]]] = StructureCache(size=8)
+
+
+def _assembly(problem: Problem) -> tuple[ca.SX, tuple[ca.SX, ...]]:
     parameters = problem_parameters(problem)
-    free = _free_indices(problem, shape.dofs)
     p = ca.SX.sym("p", len(parameters))
-    mass, stiffness, damping, static, local_maps, static_local = assemble_full(
-        problem, parameters, p
+    return p, assemble_full(problem, parameters, p)
+
+
+def _build_function(problem: Problem, shape: Topology) -> ca.Function:
+    free = _free_indices(problem, shape.dofs)
+    p, (mass, stiffness, damping, static, local_maps, static_local) = ASSEMBLIES.get(
+        (shape.bodies, shape.elements, shape.dynamics), lambda: _assembly(problem)
     )
     return ca.Function(
         "system",
@@ -501,19 +682,19 @@ def _build_dynamic(problem: Problem, shape: Topology) -> tuple[ca.Function, ca.F
     p, frequency = ca.SX.sym("p", len(parameters)), ca.SX.sym("f")
     lookup = _Lookup(parameters, p)
     column, size = _columns(problem), 6 * len(problem.bodies)
-    real, imag = ca.SX.zeros(size, size), ca.SX.zeros(size, size)
+    real, imag = ca.SX(size, size), ca.SX(size, size)
     elements = []
-    for mount, dynamics in zip(problem.mounts, shape.dynamics, strict=True):
-        rotation = _rotation(lookup, f"mounts.{mount.name}")
-        local = local_complex_stiffness(lookup.__getitem__, mount.name, dynamics, frequency)
-        element_real, element_imag = (
-            rotation.T @ ca.diag(ca.vertcat(*part)) @ rotation for part in local
-        )
-        first, second = element_ends(problem, lookup, mount.name, column, size)
-        deflection = first - second
-        real += deflection.T @ element_real @ deflection
-        imag += deflection.T @ element_imag @ deflection
-        elements += [first[:, free], second[:, free], element_real, element_imag]
+    for element, dynamics in zip(problem.elements, shape.dynamics, strict=True):
+        local = None
+        if isinstance(element, Mount):
+            local = local_complex_stiffness(lookup.__getitem__, element.name, dynamics, frequency)
+        springs = element_springs(lookup, element, column, size, local)
+        for spring in springs:
+            deflection = spring.deflection
+            real += deflection.T @ spring.real @ deflection
+            imag += deflection.T @ spring.imag @ deflection
+        force = springs[0]
+        elements += [force.first[:, free], force.second[:, free], force.real, force.imag]
     stiffness = ca.Function(
         "dynamic", [p, frequency], [real[free, free], imag[free, free]], ["p", "f"], ["K", "D"]
     )

@@ -8,9 +8,13 @@ feasiblesqpmethod, ...), with the problem file's `solver.options` merged over th
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import ctypes
+import io
 import multiprocessing
 import os
+import re
 import signal
 import sys
 import time
@@ -23,6 +27,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .children import die_with_parent
 from .errors import InputError
 
 
@@ -144,6 +149,38 @@ def resolve(name: str, options: dict | None = None, where: str = "solver") -> tu
     return plugin, _merge(defaults, options or {})
 
 
+@contextlib.contextmanager
+def _silenced():
+    """Nothing reaches stdout meanwhile: neither Python's stream (CasADi prints there) nor
+    file descriptor 1 (C libraries print there), so that a --json stdout stays one document."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        with contextlib.redirect_stdout(io.StringIO()):
+            yield
+    finally:
+        ctypes.CDLL(None).fflush(None)  # C's buffered output goes to /dev/null, not later to 1
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+def refused_options(name: str, options: dict | None) -> str | None:
+    """Why the solver refuses `options` (an unknown name, a wrong type), or None: CasADi checks
+    them when it builds a solver, here for a one-variable NLP (about a millisecond)."""
+    plugin, merged = resolve(name, options)
+    x = ca.SX.sym("x")
+    try:
+        with _silenced():  # a plugin may print a banner (qpOASES does) when it is built
+            ca.nlpsol("mountopt_options", plugin, {"x": x, "f": x**2}, merged)
+    except RuntimeError as error:
+        reason = str(error).strip().splitlines()[-1]
+        return f"{plugin} refused them: {re.sub(r'^.*?[.]cpp:[0-9]+: ', '', reason)}"
+    return None
+
+
 def build(nlp: dict, name: str, options: dict | None = None) -> ca.Function:
     plugin, merged = resolve(name, options)
     try:
@@ -218,7 +255,8 @@ class SolverCrash(Exception):
     """The child process that ran a solver died; the parent is fine."""
 
 
-def _child(connection, function: Callable, args: tuple, stdout_to: int | None) -> None:
+def _child(connection, function: Callable, args: tuple, stdout_to: int | None, parent: int) -> None:
+    die_with_parent(parent)
     if stdout_to is not None:  # solver chatter must not reach a --json stdout
         sys.stdout.flush()
         os.dup2(stdout_to, 1)
@@ -246,7 +284,9 @@ def isolated(
         return function(*args)
     context = multiprocessing.get_context("fork")
     receiver, sender = context.Pipe(duplex=False)
-    child = context.Process(target=_child, args=(sender, function, args, stdout_to), daemon=True)
+    child = context.Process(
+        target=_child, args=(sender, function, args, stdout_to, os.getpid()), daemon=True
+    )
     child.start()
     sender.close()
     try:

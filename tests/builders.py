@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 import yaml
 
-from mountopt.problem import Problem, Variant
+from mountopt.problem import GROUND, Problem, Rod, Variant
 from mountopt.synthetic import random_problem, random_rotation, tensor_to_inertia
 
 OEM_PATH = Path(__file__).resolve().parents[1] / "problems" / "oem.yaml"
@@ -26,6 +26,7 @@ __all__ = [
     "setting",
     "tensor_to_inertia",
     "transformed",
+    "with_elements",
     "with_variant",
 ]
 
@@ -54,7 +55,33 @@ def transformed(problem: Problem, rotation: np.ndarray, shift: np.ndarray) -> Pr
         )
         for m in problem.mounts
     )
-    return replace(problem, bodies=bodies, mounts=mounts)
+    rods = tuple(replace(r, ends=tuple(map(point, r.ends))) for r in problem.rods)
+    return replace(problem, bodies=bodies, mounts=mounts, rods=rods)
+
+
+def with_elements(problem: Problem, rng: np.random.Generator) -> Problem:
+    """The problem with random rotational stiffness on every mount (N m/rad), an attachment
+    in series on every other mount, and a torque rod from each body to the next one (or to
+    ground) between random points within 0.5 m of the body's CG. An attached mount is
+    undamped: the loss factor changes the real part of a complex series (an undamped oracle
+    could not compare it; `test_elements.py` checks that series by its complex closed form)."""
+    mounts = tuple(
+        replace(
+            m,
+            rotational_stiffness=tuple(rng.uniform(0.0, 3e3, 3)),
+            attachment_stiffness=tuple(rng.uniform(1e5, 1e6, 3)) if k % 2 == 0 else None,
+            loss_factor=m.loss_factor if k % 2 else 0.0,
+        )
+        for k, m in enumerate(problem.mounts)
+    )
+    names = [*problem.body_names, GROUND]
+    rods = []
+    for k, body in enumerate(problem.bodies):
+        centre = np.asarray(body.cg)
+        ends = tuple(tuple(centre + rng.uniform(-0.5, 0.5, 3)) for _ in range(2))
+        stiffness = tuple(rng.uniform(1e5, 5e5, 2))
+        rods.append(Rod(f"rod_{k}", (body.name, names[k + 1]), ends, stiffness))
+    return replace(problem, mounts=mounts, rods=tuple(rods))
 
 
 def oracle_input(problem: Problem, variant: Variant) -> tuple[dict, list, dict]:
@@ -69,8 +96,13 @@ def oracle_input(problem: Problem, variant: Variant) -> tuple[dict, list, dict]:
             "position": list(m.position),
             "stiffness": list(m.stiffness),
             "rotation": np.asarray(m.rotation),
+            "rotational_stiffness": list(m.rotational_stiffness),
+            "attachment_stiffness": m.attachment_stiffness,
         }
         for m in problem.mounts
+    ]
+    elements += [
+        {"connects": r.connects, "ends": r.ends, "stiffness": r.stiffness} for r in problem.rods
     ]
     return bodies, elements, {k: list(v) for k, v in variant.free.items()}
 
@@ -108,3 +140,20 @@ def implicit_jacobian(prepared, design: np.ndarray, expressions) -> np.ndarray:
         np.array(v) for v in ca.Function("j", [x], parts)(prepared.transcription.warm_start(design))
     )
     return h_x - h_y @ np.linalg.solve(g_y, g_x)
+
+
+def solve_nl(path) -> tuple[float, bool]:
+    """The objective and success of IPOPT on an exported `.nl`, read by CasADi's reader (its
+    MX graph expanded to SX: the Hessian and the solve are many times faster)."""
+    builder = ca.NlpBuilder()
+    builder.import_nl(str(path), {"verbose": False})
+    x = ca.vertcat(*builder.x)
+    functions = ca.Function("nl", [x], [builder.f, ca.vertcat(*builder.g)]).expand()
+    symbols = ca.SX.sym("x", x.numel())
+    f, g = functions(symbols)
+    options = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}}
+    solver = ca.nlpsol("nl", "ipopt", {"x": symbols, "f": f, "g": g}, options)
+    result = solver(
+        x0=builder.x_init, lbx=builder.x_lb, ubx=builder.x_ub, lbg=builder.g_lb, ubg=builder.g_ub
+    )
+    return float(result["f"]), bool(solver.stats()["success"])

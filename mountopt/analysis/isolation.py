@@ -122,7 +122,7 @@ def speed_response(
     q = frequency_responses(system, grid.frequencies_hz, grid.loads, p)
     elements = []
     for mount, element in zip(
-        system.problem.mounts, system.elements_at(grid.frequencies_hz, p), strict=True
+        system.problem.elements, system.elements_at(grid.frequencies_hz, p), strict=True
     ):
         elements.append(
             ElementIsolation(

@@ -23,7 +23,7 @@ import numpy as np
 from .. import solvers
 from ..active import ActiveConstraint, active_constraints
 from ..analysis.dynamic_modes import StiffnessEvaluation
-from ..analysis.modal import body_modes
+from ..analysis.modal import body_modes, mode_labels
 from ..analysis.tracked import DesignAnalysis, ModeReport, Tracking, analyse_design
 from ..cache import StructureCache, clear_all
 from ..criteria import BodyResponse, Check, Decoupling, Section
@@ -52,6 +52,7 @@ class DesignReport:
     checks: tuple[Check, ...]
     violation: float  # the largest violation of a constraint, in its unit
     stiffness: StiffnessEvaluation = field(default_factory=StiffnessEvaluation)  # of the modes
+    others: tuple[ModeReport, ...] = ()  # other bodies' modes that criteria track
 
     def check(self, key: str) -> Check | None:
         return next((c for c in self.checks if c.key == key), None)
@@ -139,7 +140,9 @@ def report(setup: Setup, analysis: DesignAnalysis) -> DesignReport:
     """Every criterion checked at an analysed design."""
     checks = tuple(c.check(analysis, setup) for c in setup.settings.criteria)
     violation = max((c.violation for c in checks if c.section is Section.CONSTRAINT), default=0.0)
-    return DesignReport(analysis.modes, checks, violation, analysis.modal.stiffness)
+    return DesignReport(
+        analysis.modes, checks, violation, analysis.modal.stiffness, others=analysis.others
+    )
 
 
 def assess(
@@ -218,16 +221,20 @@ def clear_caches() -> None:
 def _disagreements(
     report: DesignReport, indices: list[int], frequencies: np.ndarray, rates: np.ndarray
 ) -> list[str]:
+    """Where the NLP's eigenpairs (every slot's frequency, the powertrain's rates) and the
+    numeric analysis disagree."""
     problems = []
     if len(set(indices)) < len(indices):
         problems.append("two tracked eigenpairs converged to the same mode")
-    for mode, frequency, rate in zip(report.modes, frequencies, rates, strict=True):
+    slots = (*report.modes, *report.others)
+    rates = np.r_[rates, np.full(len(report.others), np.nan)]
+    for mode, frequency, rate in zip(slots, frequencies, rates, strict=True):
         if abs(mode.frequency_hz - frequency) > AGREEMENT_TOLERANCE * max(1.0, frequency):
             problems.append(
                 f"mode {mode.direction}: the NLP's {frequency:.7f} Hz is not the "
                 f"analysis' {mode.frequency_hz:.7f} Hz"
             )
-        elif abs(mode.decoupling - rate) > AGREEMENT_TOLERANCE:
+        elif np.isfinite(rate) and abs(mode.decoupling - rate) > AGREEMENT_TOLERANCE:
             problems.append(
                 f"mode {mode.direction}: the NLP's rate {rate:.7f} is not the "
                 f"analysis' {mode.decoupling:.7f}"
@@ -239,10 +246,14 @@ def _relabelled(analysis: DesignAnalysis) -> list[str]:
     """Slots whose mode the labelling rule gives another direction: the per-mode criteria
     (and every other command) would then speak of different modes than the NLP did."""
     rule = {t.mode_index: t.direction for t in body_modes(analysis.modal, analysis.tracking.body)}
+    if analysis.others:
+        modal = analysis.modal
+        rows = mode_labels(modal.energy, modal.dof_labels, analysis.tracking.body)
+        rule |= {mode.index: modal.dof_labels[rows[mode.index]] for mode in analysis.others}
     return [
         f"the NLP's mode {mode.direction} ({mode.frequency_hz:.4f} Hz) is the mode the labelling "
         f"rule calls {rule[mode.index]}"
-        for mode in analysis.modes
+        for mode in (*analysis.modes, *analysis.others)
         if mode.index in rule and rule[mode.index] != mode.direction
     ]
 
@@ -265,7 +276,7 @@ def verify(prepared: Prepared, run: solvers.SolverRun, build_s: float) -> Soluti
     design, frequencies, shapes = transcription.unpack(run.x)
     verified, analysis = assess(prepared, design, shapes, frequencies)
     rates = transcription.nlp.outputs(run.x)["E"]
-    problems = _disagreements(verified, analysis.indices, frequencies, rates)
+    problems = _disagreements(verified, analysis.slot_indices, frequencies, rates)
     problems += _relabelled(analysis) if not problems else []
     bound_violation = float(np.max(np.maximum(-design, design - 1.0), initial=0.0))
     violation = max(verified.violation, bound_violation)
@@ -277,7 +288,7 @@ def verify(prepared: Prepared, run: solvers.SolverRun, build_s: float) -> Soluti
     if problems:
         message = f"{run.return_status}; verification: " + "; ".join(problems)
     if status is not Status.OPTIMAL:
-        message = "; ".join([message, *_hints(prepared.settings, len(frequencies))])
+        message = "; ".join([message, *_hints(prepared.settings, len(prepared.tracking))])
     solution = _solution(prepared, run, design, verified, build_s, status, message, violation)
     if status is Status.OPTIMAL:
         solution = replace(solution, active=active_constraints(transcription, run))

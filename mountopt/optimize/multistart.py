@@ -194,9 +194,9 @@ def screen_chunk(task: tuple[Problem, Optimization, np.ndarray]) -> tuple[np.nda
     problem, settings, designs = task
     setup = kept(digest(("screen", problem, settings)), lambda: Setup.build(problem, settings))
     space, system = setup.space, setup.system
-    parameters = np.tile(system.parameters.nominal, (len(designs), 1))
-    parameters[:, space.indices] = space.lower + designs * space.span
-    batch = analyse_batch(system, parameters, setup.tracking, tuple(map(int, space.indices)))
+    parameters = space.parameter_rows(designs, system.parameters.nominal)
+    varying = tuple(sorted(set(space.layout.written)))
+    batch = analyse_batch(system, parameters, setup.tracking, varying)
     orders = _nlp_orders(batch, setup)
     return orders, _objective(batch, setup), _violation(batch, setup, orders)
 

@@ -167,10 +167,22 @@ def format_frf(study) -> str:
     return "\n".join([*lines, text_table(["variant", "DOF", "at (Hz)", "peak"], rows)]) + "\n"
 
 
+SHORT_FIELDS = {
+    "stiffness": "k_",
+    "rotational_stiffness": "kt_",
+    "attachment_stiffness": "ka_",
+    "orientation.euler_deg": "angle_",
+}
+
+
 def _short(name: str) -> str:
-    """mounts.left.stiffness.u -> left k_u; mounts.left.position.x -> left x."""
-    _, mount, field, component = name.split(".")
-    return f"{mount} k_{component}" if field == "stiffness" else f"{mount} {component}"
+    """mounts.left.stiffness.u -> left k_u; mounts.left.position.x -> left x;
+    mounts.left.orientation.euler_deg.y -> left angle_y; mounts.left.loss_factor -> left eta."""
+    _, mount, rest = name.split(".", 2)
+    field, _, component = rest.rpartition(".")
+    if not field:
+        return f"{mount} eta" if rest == "loss_factor" else f"{mount} {rest}"
+    return f"{mount} {SHORT_FIELDS.get(field, '')}{component}"
 
 
 def write_sweep(result: SweepResult, out: Path) -> list[Path]:
@@ -230,6 +242,17 @@ def write_sobol(result: SobolResult, out: Path) -> list[Path]:
     return written + plots.draw_all([(plots.sensitivity_chart, figure) for figure in figures])
 
 
+FORCE_PANELS = 12  # element forces drawn in frf_forces.png
+
+
+def largest_forces(forces: dict[str, dict], count: int) -> dict[str, dict]:
+    """The `count` panels (element -> {variant: (frequencies, |force|)}) with the largest peak
+    force over every variant, in their own order."""
+    peak = {key: max(float(f.max()) for _, f in series.values()) for key, series in forces.items()}
+    kept = set(sorted(forces, key=lambda key: -peak[key])[:count])
+    return {key: series for key, series in forces.items() if key in kept}
+
+
 def write_frf(study: FrfStudy, problem: Problem, out: Path) -> list[Path]:
     """frf.csv, one figure per body with a free DOF in some variant (a held body has no
     response to draw), and the element forces."""
@@ -261,6 +284,9 @@ def write_frf(study: FrfStudy, problem: Problem, out: Path) -> list[Path]:
         }
         if series:
             forces[f"force through {mount}"] = series
+    if len(forces) > FORCE_PANELS:
+        forces = largest_forces(forces, FORCE_PANELS)
+        title += f"\nthe {FORCE_PANELS} elements with the largest peak force (frf.csv has all)"
     if forces:
         ylabels = dict.fromkeys(forces, "|force| (N)")
         figures.append((title, forces, ylabels, out / "frf_forces.png"))

@@ -10,16 +10,24 @@ where the file has it, the line.
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 from pydantic import ValidationError
 
+from .. import limits
 from ..errors import InputError
 from ..io.yaml import Document, read_yaml, set_values
 from ..problem import Problem
+from ..rotations import rotation_matrix
+from . import forms
 from .convert import DESIGN_COMPONENTS, DESIGN_PATH, problem_from_parsed
-from .messages import validation_messages
-from .models import ProblemIn, model_names
+from .messages import located, validation_messages
+from .models import OrientationIn, ProblemIn, model_names
+from .sizes import size_problems
 
 __all__ = ["DESIGN_PATH", "load_problem", "problem_from_document", "write_design_values"]
 
@@ -28,6 +36,9 @@ def problem_from_document(
     values: dict, source: str = "<problem>", document: Document | None = None
 ) -> Problem:
     """Validates parsed values (file units) and converts them to an SI `Problem`."""
+    too_large = size_problems(values)
+    if too_large:
+        raise InputError([located(document, path, message) for path, message in too_large])
     try:
         parsed = ProblemIn.model_validate(values)
     except ValidationError as error:
@@ -38,27 +49,81 @@ def problem_from_document(
 def load_problem(path: str | Path) -> Problem:
     """Reads and validates a problem file. Raises `InputError` with path-named messages."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise InputError([f"{path}: cannot read the problem file ({error})"]) from None
+    text = _read_text(path)
     document = read_yaml(text, str(path))
     return problem_from_document(document.values, str(path), document)
 
 
+def _read_text(path: Path) -> str:
+    """The file's text: a regular file of at most `limits.MAX_FILE_BYTES` (a FIFO or a device
+    such as /dev/zero would never end)."""
+    try:
+        with path.open("rb") as stream:
+            if not stat.S_ISREG(os.fstat(stream.fileno()).st_mode):
+                raise InputError([f"{path}: not a regular file"])
+            data = stream.read(limits.MAX_FILE_BYTES + 1)
+        if len(data) > limits.MAX_FILE_BYTES:
+            size = path.stat().st_size / 1e3
+            raise InputError(
+                [
+                    f"{path}: the file has {size:,.0f} kB; mountopt reads problem files of at "
+                    f"most {limits.MAX_FILE_BYTES / 1e3:,.0f} kB (see the README, Limits)"
+                ]
+            )
+        return data.decode("utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError([f"{path}: cannot read the problem file ({error})"]) from None
+
+
 def write_design_values(text: str, values: dict[str, float | list[float]], header: str) -> str:
     """The problem file's text with design values (file units, by design path) written in
-    place. Only those numbers change: comments, layout and every other value stay."""
+    place. Only those numbers change: comments, layout and every other value stay.
+
+    A designed inclination is written in the form the mount's orientation has in the file:
+    its `euler_deg` angles; or, for direction angles or a matrix, the rows of the rotation
+    the angles give (the other angles as the file had them); a mount without an orientation
+    gets `orientation: {euler_deg: [...]}`."""
     mounts = read_yaml(text, "<problem>").values.get("mounts", [])
     index = {m.get("name"): k for k, m in enumerate(mounts) if isinstance(m, dict)}
-    edits = {}
+    components: dict[tuple[str, str], dict[str, float]] = {}
+    edits: dict[tuple, Any] = {}
     for path, value in values.items():
         match = DESIGN_PATH.match(path)
         if match is None or match["mount"] not in index:
             raise InputError([f"{path}: not a design path of this file"])
-        node = ("mounts", index[match["mount"]], match["field"])
-        part = match["part"]
-        if part is not None:
-            node = (*node, DESIGN_COMPONENTS[match["field"]].index(part))
-        edits[node] = value
+        mount, field, part = match["mount"], match["field"], match["part"]
+        if part is None and not DESIGN_COMPONENTS[field]:
+            edits[("mounts", index[mount], field)] = value
+            continue
+        chosen = (part,) if part else DESIGN_COMPONENTS[field]
+        numbers = [value] if part else value
+        components.setdefault((mount, field), {}).update(zip(chosen, numbers, strict=True))
+    for (mount, field), given in components.items():
+        entry, node = mounts[index[mount]], ("mounts", index[mount])
+        if field == "orientation.euler_deg":
+            edits.update(_orientation_edits(entry.get("orientation"), node, given))
+        elif field in entry:
+            names = DESIGN_COMPONENTS[field]
+            edits.update({(*node, field, names.index(c)): v for c, v in given.items()})
+        else:  # a field the file leaves at its default (rotational_stiffness: zeros)
+            edits[(*node, field)] = [given.get(c, 0.0) for c in DESIGN_COMPONENTS[field]]
     return set_values(text, edits, header)
+
+
+def _orientation_edits(raw: Any, node: tuple, given: dict[str, float]) -> dict[tuple, Any]:
+    """The edits that set a mount's Euler angles (deg, by axis) in its orientation's form."""
+    orientation = OrientationIn.model_validate(raw) if raw is not None else None
+    axes = DESIGN_COMPONENTS["orientation.euler_deg"]
+    where = (*node, "orientation")
+    if orientation is not None and orientation.euler_deg is not None:
+        return {(*where, "euler_deg", axes.index(c)): v for c, v in given.items()}
+    rotation, _ = forms.rotation_of(orientation)
+    sequence, nominal = forms.euler_of(orientation, rotation)
+    angles = [given.get(c, float(nominal[k])) for k, c in enumerate(axes)]
+    if orientation is None:
+        return {where: {"euler_deg": angles}}
+    rows = rotation_matrix(np.radians(angles), sequence)
+    if orientation.matrix is not None:
+        return {(*where, "matrix", r): [float(c) for c in rows[r]] for r in range(3)}
+    cosines = np.degrees(np.arccos(np.clip(rows, -1.0, 1.0)))
+    return {(*where, name): [float(c) for c in cosines[r]] for r, name in enumerate("uvw")}

@@ -7,22 +7,38 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BeforeValidator, Discriminator, Field, Tag, create_model
 
+from .. import limits
 from ..criteria import REGISTRY, Section
 from ..io.yaml import type_name
 from ..problem import SearchSettings
 from .fields import (
+    Angles3,
     Count,
     Direction,
+    Frequency,
+    Load3,
+    LossFactor,
+    Mass,
+    Matrix3,
+    MomentOfInertia,
     Name,
     NonNegativeNumber,
     Number,
     NumberOrVector,
+    Point3,
+    Points2,
     Positive3,
     PositiveCount,
     PositiveNumber,
+    ProductOfInertia,
+    RotationalStiffness3,
+    Sequence,
+    Stiffness2,
     Stiffness3,
     StrictModel,
+    Title,
     Vector3,
+    in_domain,
     name,
     vector,
 )
@@ -34,29 +50,40 @@ class UnitsIn(StrictModel):
     mass: Literal["kg"] = "kg"
     inertia: Literal["kg*m^2"] = "kg*m^2"
     angle: Literal["deg"] = "deg"
+    rotational_stiffness: Literal["N*m/rad"] = "N*m/rad"
 
 
 class InertiaIn(StrictModel):
-    xx: PositiveNumber
-    yy: PositiveNumber
-    zz: PositiveNumber
-    xy: Number = 0.0
-    xz: Number = 0.0
-    yz: Number = 0.0
+    """Moments xx, yy, zz and products xy, xz, yz (which enter the tensor negated), or the
+    tensor itself; `convert` checks that exactly one form is given."""
+
+    xx: MomentOfInertia | None = None
+    yy: MomentOfInertia | None = None
+    zz: MomentOfInertia | None = None
+    xy: ProductOfInertia | None = None
+    xz: ProductOfInertia | None = None
+    yz: ProductOfInertia | None = None
+    tensor: Matrix3 | None = None
 
 
 class BodyIn(StrictModel):
-    mass: PositiveNumber
-    cg: Vector3
+    mass: Mass
+    cg: Point3
     inertia: InertiaIn
 
 
 class OrientationIn(StrictModel):
-    """Direction angles (deg) between each local axis and the vehicle X, Y and Z axes."""
+    """One of three forms (`convert` checks that exactly one is given): direction angles (deg)
+    between each local axis u, v, w and the vehicle X, Y, Z axes; the matrix whose rows are
+    the local axes; or Euler angles (deg) about x, y, z with a `sequence` (see
+    `mountopt.rotations`)."""
 
-    u: Vector3
-    v: Vector3
-    w: Vector3
+    u: Angles3 | None = None
+    v: Angles3 | None = None
+    w: Angles3 | None = None
+    matrix: Matrix3 | None = None
+    euler_deg: Angles3 | None = None
+    sequence: Sequence | None = None
 
 
 def _pair_of_names(value: Any) -> Any:
@@ -68,16 +95,18 @@ def _pair_of_names(value: Any) -> Any:
 
 # --- frequency-dependent elements ----------------------------------------------------------
 
-LossFactor = NonNegativeNumber | Annotated[tuple[float, float, float], vector(3, minimum=0.0)]
+TableLossFactor = (
+    LossFactor | Annotated[tuple[float, float, float], vector(3, domain=limits.LOSS_FACTOR)]
+)
 
 
 class DynamicIn(StrictModel):
     """A measured table: at each frequency, the dynamic stiffness along u, v, w (N/mm) and
     the loss factor (one number for all axes, or one per axis)."""
 
-    frequency_hz: Annotated[list[PositiveNumber], Field(min_length=2)]
-    stiffness: list[Annotated[tuple[float, float, float], vector(3, minimum=0.0)]]
-    loss_factor: list[LossFactor]
+    frequency_hz: Annotated[list[Frequency], Field(min_length=2)]
+    stiffness: list[Stiffness3]
+    loss_factor: list[TableLossFactor]
 
 
 class HydraulicIn(StrictModel):
@@ -85,8 +114,8 @@ class HydraulicIn(StrictModel):
     own stiffness and loss factor along that axis)."""
 
     axis: Literal["u", "v", "w"] = "w"
-    k_f: PositiveNumber  # N/mm: volumetric stiffness A_p^2 / C_1
-    m_e: PositiveNumber  # kg: fluid inertance as an effective mass A_p^2 I_i
+    k_f: Annotated[float, in_domain(limits.STIFFNESS), Field(gt=0)]  # N/mm: A_p^2 / C_1
+    m_e: Mass  # kg: fluid inertance as an effective mass A_p^2 I_i
     c_e: NonNegativeNumber  # N s/mm: inertia-track damping A_p^2 R_i
     b_r: NonNegativeNumber = 0.0  # N s/mm: viscous damping of the main rubber
 
@@ -94,13 +123,39 @@ class HydraulicIn(StrictModel):
 class MountIn(StrictModel):
     name: Name
     connects: Annotated[tuple[str, str], BeforeValidator(_pair_of_names)]
-    position: Vector3
+    position: Point3
     stiffness: Stiffness3 | None = None  # required unless a `dynamic` table gives it
     orientation: OrientationIn | None = None
-    loss_factor: NonNegativeNumber | None = None  # 0 unless given (or given by the table)
+    loss_factor: LossFactor | None = None  # 0 unless given (or given by the table)
     dynamic: DynamicIn | None = None
     hydraulic: HydraulicIn | None = None
     static_stiffness: Stiffness3 | None = None  # default: stiffness / stiffness_ratio
+    rotational_stiffness: RotationalStiffness3 = (0.0, 0.0, 0.0)  # N m/rad about u, v, w
+    attachment_stiffness: Stiffness3 | None = None  # N/mm along u, v, w, in series
+
+
+class RodGeometryIn(StrictModel):
+    ends: Points2  # end 1 on connects[0], end 2 on connects[1]
+    stiffness: Stiffness2  # N/mm, each end's bushing
+
+
+class RodIn(StrictModel):
+    name: Name
+    connects: Annotated[tuple[str, str], BeforeValidator(_pair_of_names)]
+    rod: RodGeometryIn
+    loss_factor: LossFactor = 0.0
+
+
+def _element_kind(value: Any) -> str:
+    return "RodIn" if isinstance(value, dict) and "rod" in value else "MountIn"
+
+
+# A mount entry with a `rod` key is a torque rod; the tags are the models' names, which error
+# locations leave out.
+ElementIn = Annotated[
+    Annotated[MountIn, Tag("MountIn")] | Annotated[RodIn, Tag("RodIn")],
+    Discriminator(_element_kind),
+]
 
 
 FreeDofs = Literal["all"] | list[Direction]
@@ -114,7 +169,7 @@ Percentages = dict[Direction, Annotated[NonNegativeNumber, Field(le=100)]]
 
 
 class ReferenceIn(StrictModel):
-    frequencies_hz: dict[Direction, PositiveNumber] = Field(default_factory=dict)
+    frequencies_hz: dict[Direction, Frequency] = Field(default_factory=dict)
     decoupling_percent: Percentages = Field(default_factory=dict)
     optimized_decoupling_percent: Percentages = Field(default_factory=dict)
 
@@ -177,12 +232,12 @@ class OptimizationIn(StrictModel):
 
 
 class LoadIn(StrictModel):
-    force: Vector3 = (0.0, 0.0, 0.0)
-    moment: Vector3 = (0.0, 0.0, 0.0)
+    force: Load3 = (0.0, 0.0, 0.0)
+    moment: Load3 = (0.0, 0.0, 0.0)
 
 
 class SingleExcitationIn(StrictModel):
-    frequency_hz: PositiveNumber
+    frequency_hz: Frequency
     loads: Annotated[dict[Name, LoadIn], Field(min_length=1)]
 
 
@@ -218,9 +273,9 @@ class TorqueIn(StrictModel):
 
 
 class UnbalanceIn(StrictModel):
-    mass_kg: PositiveNumber  # reciprocating mass per cylinder
-    crank_radius_mm: PositiveNumber
-    rod_length_mm: PositiveNumber
+    mass_kg: Mass  # reciprocating mass per cylinder
+    crank_radius_mm: Annotated[float, in_domain(limits.COORDINATE), Field(gt=0)]
+    rod_length_mm: Annotated[float, in_domain(limits.COORDINATE), Field(gt=0)]
     cylinders: Literal[4] = 4
 
 
@@ -341,7 +396,7 @@ class TolerancesIn(StrictModel):
 
 
 class ProblemIn(StrictModel):
-    name: str
+    name: Title
     units: UnitsIn | None = None
     powertrain: Annotated[PowertrainIn, BeforeValidator(_powertrain_form)] | None = None
     stiffness_ratio: StiffnessRatioIn = Field(default_factory=StiffnessRatioIn)
@@ -349,7 +404,7 @@ class ProblemIn(StrictModel):
     limits: LimitsIn | None = None
     tolerances: TolerancesIn | None = None
     bodies: Annotated[dict[Name, BodyIn], Field(min_length=1)]
-    mounts: Annotated[list[MountIn], Field(min_length=1)]
+    mounts: Annotated[list[ElementIn], Field(min_length=1)]
     variants: dict[Name, VariantIn] | None = None
     reference: dict[Name, ReferenceIn] = Field(default_factory=dict)
     optimization: OptimizationIn | None = None

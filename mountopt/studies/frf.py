@@ -12,6 +12,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .. import limits
 from ..analysis.response import element_forces, frequency_responses, load_vector
 from ..errors import InputError
 from ..model import build_system
@@ -50,6 +51,8 @@ def parse_range(text: str) -> tuple[float, float]:
         raise InputError([f"frequency_range: expected LOW:HIGH in Hz, got {text!r}"]) from None
     if not (np.isfinite(low) and np.isfinite(high)) or low <= 0 or high <= low:
         raise InputError([f"frequency_range: needs 0 < LOW < HIGH, got {text!r}"])
+    if high not in limits.FREQUENCY:
+        raise InputError([f"frequency_range: HIGH must be {limits.FREQUENCY.describe()}"])
     return low, high
 
 
@@ -64,7 +67,7 @@ def _is_damped(mount: Mount) -> bool:
 
 def damping_note(problem: Problem, flag: str = "--loss-factor") -> str:
     """How the problem's elements are damped, in words."""
-    given = [m for m in problem.mounts if _is_damped(m)]
+    given = [m for m in problem.elements if _is_damped(m)]
     if given:
         sources = "loss factors and fluids" if any(m.hydraulic for m in given) else "loss factors"
         return f"structural damping from the {sources} of {', '.join(m.name for m in given)}"
@@ -78,13 +81,16 @@ def damping_note(problem: Problem, flag: str = "--loss-factor") -> str:
 def _damped(problem: Problem, loss_factor: float | None) -> tuple[Problem, str]:
     if loss_factor is None:
         return problem, damping_note(problem)
-    if loss_factor < 0:
-        raise InputError([f"loss_factor: must be >= 0, got {loss_factor}"])
-    mounts = tuple(
-        m if m.loss_factor > 0 else replace(m, loss_factor=loss_factor) for m in problem.mounts
-    )
+    refused = limits.LOSS_FACTOR.problem(loss_factor)  # NaN lies in no domain
+    if refused:
+        raise InputError([f"loss_factor: {refused}"])
+
+    def damped(element):
+        return element if element.loss_factor > 0 else replace(element, loss_factor=loss_factor)
+
+    mounts, rods = tuple(map(damped, problem.mounts)), tuple(map(damped, problem.rods))
     note = f"structural damping, loss factor {loss_factor:g} assumed for every element without one"
-    return replace(problem, mounts=mounts), note
+    return replace(problem, mounts=mounts, rods=rods), note
 
 
 def frequency_response(
@@ -103,9 +109,10 @@ def frequency_response(
             "(frf applies the loads of a single-frequency excitation over a frequency range)"
         )
         raise InputError([message])
-    if points < 2:
-        raise InputError([f"points: need at least 2, got {points}"])
+    limits.check_count("points", points, 2, limits.MAX_FRF_POINTS)
     names = [v.name for v in problem.variants] if variants is None else list(variants)
+    if not names:
+        raise InputError(["variants: choose at least one variant"])
     for name in names:
         problem.variant(name)
     damped, note = _damped(problem, loss_factor)

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import limits
 from ..analysis.modal import analyse, batch_analysis, batch_body_modes, body_modes
 from ..design import design_space
 from ..errors import InputError
@@ -23,7 +24,7 @@ from ..model import System, build_system
 from ..parallel import Executor, InProcess
 from ..problem import AXES, LOCAL_AXES, DesignVariable, Problem
 from ..units import FILE_UNITS, N_PER_MM
-from .sweep import powertrain_mounts
+from .sweep import powertrain_mounts, tracked_system
 
 TWO_PI = 2 * np.pi
 
@@ -102,7 +103,7 @@ def constant_stiffness(system: System, study: str) -> None:
 def local_sensitivity(
     problem: Problem, variant: str | None = None, include_positions: bool = False
 ) -> LocalSensitivity:
-    system = build_system(problem, variant)
+    system = tracked_system(problem, variant)
     constant_stiffness(system, "local")
     names = _parameter_names(problem, include_positions)
     indices = [system.parameters.index(n) for n in names]
@@ -204,15 +205,21 @@ def sobol_sensitivity(
     N (D + 2) times, in batches (on `executor`, default in this process: the same numbers
     either way).
     """
-    if samples < 2 or samples & (samples - 1):
-        raise InputError([f"samples: must be a power of 2 of at least 2, got {samples}"])
+    if samples < 2 or samples & (samples - 1) or samples > limits.MAX_SOBOL_SAMPLES:
+        raise InputError(
+            [
+                f"samples: must be a power of 2 from 2 to {limits.MAX_SOBOL_SAMPLES:,}, "
+                f"got {samples:,}"
+            ]
+        )
+    limits.check_seed(seed)
     from SALib.analyze import sobol as sobol_analyze  # SALib loads only for this study
     from SALib.sample import sobol as sobol_sample
 
     if variables is None:
         variables = problem.optimization.variables if problem.optimization else None
     variables = variables or _default_variables(problem)
-    system = build_system(problem, variant)
+    system = tracked_system(problem, variant)
     constant_stiffness(system, "Sobol")
     space = design_space(variables, system.parameters)
     definition = {
@@ -221,8 +228,7 @@ def sobol_sensitivity(
         "bounds": [[0.0, 1.0]] * space.size,
     }
     unit = sobol_sample.sample(definition, samples, calc_second_order=False, seed=seed)
-    parameters = np.tile(system.parameters.nominal, (len(unit), 1))
-    parameters[:, space.indices] = space.lower + unit * space.span
+    parameters = space.parameter_rows(unit, system.parameters.nominal)
     directions, frequencies, rates = _batched(problem, variant, parameters, progress, executor)
     first, total, first_conf, total_conf = {}, {}, {}, {}
     for kind, values in (("frequency", frequencies), ("decoupling", rates)):

@@ -6,8 +6,12 @@ scaling, the criteria's data) is an NLP parameter or a bound: the expressions de
 the `Structure`, so one `Template`, and one solver built on it, serve every problem of it.
 
 Variables, each scaled to order 1:
-- the normalized design `x in [0, 1]`;
-- the tracked modes' frequencies `f_j` in Hz;
+- the normalized design `x in [0, 1]`; its SI values set the model parameters through the
+  design's layout (`mountopt.design`): one parameter each, or a designed inclination's nine
+  rotation entries through the Euler angles;
+- the tracked modes' frequencies `f_j` in Hz: the powertrain's, then any other body's mode
+  that a criterion tracks (`Criterion.tracked_modes`); the powertrain's alone are the model's
+  `frequencies`, `shapes` and `energy`, the others' are `other_frequencies`;
 - their shapes in diagonally scaled coordinates, `phi_j = S psi_j` with `S = diag(M0)^(-1/2)`,
   so that `psi_j' (S M S) psi_j = 1` gives entries of order 1;
 - any variables of the criteria (the body response's complex amplitudes, for one).
@@ -41,6 +45,7 @@ from ..criteria.base import (
     SymbolicModel,
     labelled,
 )
+from ..design import DesignLayout
 from ..model import Topology
 from ..tolerances import ToleranceSet, tolerance_set
 from .nlp import Inequality, Nlp, Template
@@ -57,7 +62,7 @@ class Structure:
     topology: Topology
     parameter_count: int
     fixed: tuple[int, ...]  # parameters held as NLP parameters: the nonzero, undesigned ones
-    design: tuple[int, ...]  # parameters the design sets
+    design: DesignLayout  # which parameters the design sets, and how
     tracking: Tracking
     criteria: tuple[tuple[type[Criterion], Hashable], ...]
     fixed_modal_frequency: bool = False  # modes take K'(X) at one frequency, a parameter
@@ -87,13 +92,13 @@ def _robust_structure(setup: Setup) -> RobustStructure | None:
 
 
 def structure_of(setup: Setup, criteria: Sequence[Criterion]) -> Structure:
-    designed = {int(i) for i in setup.space.indices}
+    designed = set(setup.space.layout.written)
     nonzero = np.flatnonzero(setup.system.parameters.nominal)
     return Structure(
         topology=setup.system.topology,
         parameter_count=len(setup.system.parameters),
         fixed=tuple(int(i) for i in nonzero if int(i) not in designed),
-        design=tuple(int(i) for i in setup.space.indices),
+        design=setup.space.layout,
         tracking=setup.tracking,
         criteria=tuple((type(c), c.structure(setup)) for c in criteria),
         fixed_modal_frequency=setup.problem.modal_frequency_hz is not None
@@ -108,8 +113,9 @@ def _core_sizes(structure: Structure) -> tuple[tuple[str, int], ...]:
     tolerance = (("tolerance_width", len(robust)), ("robust_scale", 1)) if robust else ()
     return (
         ("nominal", len(structure.fixed)),
-        ("design_lower", len(structure.design)),
-        ("design_span", len(structure.design)),
+        ("design_lower", len(structure.design.names)),
+        ("design_span", len(structure.design.names)),
+        ("design_angles", structure.design.fixed_angle_count),
         ("dof_scale", structure.n_dofs),
         ("omega2_ref", 1),
         *((("modal_frequency_hz", 1),) if structure.fixed_modal_frequency else ()),
@@ -133,14 +139,13 @@ TEMPLATES: StructureCache[Template] = StructureCache(size=64)
 def template(
     structure: Structure,
     function: ca.Function,
-    parameter_names: tuple[str, ...],
     dynamic: Callable[[], tuple[ca.Function, ca.Function]] | None = None,
 ) -> Template:
     """The symbolic NLP of a structure, built once per process. `function` is the system's
-    `p -> (M, K, D)`, `dynamic()` gives its `(p, f) -> (K', K'')` and `(p, f) -> elements`
-    (see `System.dynamic_function`; called only where the NLP needs them) and
-    `parameter_names` its parameters' names; the topology fixes them all."""
-    return TEMPLATES.get(structure, lambda: _build(structure, function, parameter_names, dynamic))
+    `p -> (M, K, D)` and `dynamic()` gives its `(p, f) -> (K', K'')` and `(p, f) -> elements`
+    (see `System.dynamic_function`; called only where the NLP needs them); the topology fixes
+    them all."""
+    return TEMPLATES.get(structure, lambda: _build(structure, function, dynamic))
 
 
 @dataclass
@@ -185,7 +190,7 @@ def _frame_rows(structure: Structure) -> list[int]:
 def _symbolic_elements(
     structure: Structure, dynamic: Callable[[], tuple[ca.Function, ca.Function]], p: ca.SX
 ) -> Callable[[ca.SX], tuple[SymbolicElement, ...]]:
-    names = [name for name, _ in structure.topology.elements]
+    names = [element[0] for element in structure.topology.elements]
 
     def at(frequency_hz) -> tuple[SymbolicElement, ...]:
         parts = dynamic()[1](p, frequency_hz)
@@ -199,33 +204,33 @@ def _symbolic_elements(
 def _modal_stiffness(
     structure: Structure, stiffness: ca.SX, dynamic: Callable | None, core: dict, frequency: ca.SX
 ) -> list[ca.SX]:
-    """The stiffness in each tracked mode's residual: K, or with frequency-dependent
-    elements K'(f_j) at the mode's own frequency variable (or K'(X) at a fixed one)."""
-    m = len(structure.tracking)
+    """The stiffness in each tracked mode's residual (every slot's): K, or with
+    frequency-dependent elements K'(f_j) at the mode's own frequency variable (or K'(X) at a
+    fixed one)."""
+    slots = structure.tracking.slots
     if dynamic is None or not structure.topology.frequency_dependent:
-        return [stiffness] * m
+        return [stiffness] * slots
     if structure.fixed_modal_frequency:
-        return [dynamic(core["modal_frequency_hz"])[0]] * m
-    return [dynamic(frequency[j])[0] for j in range(m)]
+        return [dynamic(core["modal_frequency_hz"])[0]] * slots
+    return [dynamic(frequency[j])[0] for j in range(slots)]
 
 
 def _build(
     structure: Structure,
     function: ca.Function,
-    parameter_names: tuple[str, ...],
     dynamic: Callable[[], tuple[ca.Function, ca.Function]] | None = None,
 ):
     n, tracking = structure.n_dofs, structure.tracking
-    m = len(tracking)
+    m, slots = len(tracking), tracking.slots
     core = {name: ca.SX.sym(name, size) for name, size in _core_sizes(structure)}
-    design = ca.SX.sym("x", len(structure.design))
-    frequency = ca.SX.sym("f", m)
-    shapes = ca.SX.sym("psi", n, m)
+    design = ca.SX.sym("x", len(structure.design.names))
+    frequency = ca.SX.sym("f", slots)
+    shapes = ca.SX.sym("psi", n, slots)
     p = ca.SX.zeros(structure.parameter_count)  # exact zeros, which CasADi folds away
     for k, index in enumerate(structure.fixed):
         p[index] = core["nominal"][k]
-    for k, index in enumerate(structure.design):
-        p[index] = core["design_lower"][k] + design[k] * core["design_span"][k]
+    values = core["design_lower"] + design * core["design_span"]
+    p = structure.design.apply(p, values, core["design_angles"])
     deviation = None
     if structure.robust is not None:  # the tolerances' deviations u, 0 in the NLP itself
         deviation = ca.SX.sym("u", len(structure.robust))
@@ -248,16 +253,17 @@ def _build(
     frame = ca.reshape(core["frame_rotation"], 3, 3).T if "frame_rotation" in core else None
     turned = _frame_rows(structure)
     residuals, normalizations, energies, phis = [], [], [], []
-    for j in range(m):
+    for j in range(slots):
         phi = s * shapes[:, j]
         momentum = mass @ phi
         eigenvalue = (TWO_PI * frequency[j]) ** 2
         residuals.append(s * (modal[j] @ phi - eigenvalue * momentum) / omega2_ref)
         normalizations.append(ca.dot(phi, momentum) - 1)
-        row = tracking.rows[j]
-        energies.append(
-            _in_frame(frame, turned, phi)[row] * _in_frame(frame, turned, momentum)[row]
-        )
+        if j < m:
+            row = tracking.rows[j]
+            energies.append(
+                _in_frame(frame, turned, phi)[row] * _in_frame(frame, turned, momentum)[row]
+            )
         phis.append(phi)
     dof_labels = tuple(f"{body}.{direction}" for body, direction in structure.topology.dofs)
     model = SymbolicModel(
@@ -269,20 +275,21 @@ def _build(
         static_stiffness=static,
         local_maps=local_maps,
         static_local=static_local,
-        frequencies=frequency,
-        shapes=ca.horzcat(*phis),
+        frequencies=frequency[:m],
+        shapes=ca.horzcat(*phis[:m]),
         energy=ca.vertcat(*energies),
         tracking=tracking,
         dof_labels=dof_labels,
         dof_scale=s,
         residual_scale=omega2_ref,
+        other_frequencies=frequency[m:],
         dynamic_stiffness=dynamic_stiffness,
         element_terms=element_terms,
     )
-    directions = tracking.directions
+    directions = tracking.slot_labels
     blocks = _Blocks([], [], [], {})
     blocks.variables += [
-        Block("design", design, tuple(parameter_names[i] for i in structure.design)),
+        Block("design", design, structure.design.names),
         Block("frequencies", frequency, labelled("f", directions)),
         Block(
             "shapes",
@@ -435,8 +442,8 @@ class FullSpace:
         """Normalized design, frequencies (Hz) and mass-normalized shapes (columns) of an NLP
         point."""
         blocks = self.template.variables
-        n, m = self.structure.n_dofs, len(self.setup.tracking)
-        shapes = x[blocks["shapes"]].reshape(m, n).T * self.setup.dof_scale[:, None]
+        n, slots = self.structure.n_dofs, self.setup.tracking.slots
+        shapes = x[blocks["shapes"]].reshape(slots, n).T * self.setup.dof_scale[:, None]
         return x[blocks["design"]], x[blocks["frequencies"]], shapes
 
     def warm_start(self, design: np.ndarray, analysis: DesignAnalysis | None = None) -> np.ndarray:
@@ -450,8 +457,8 @@ class FullSpace:
         x = np.zeros(self.nlp.size[0])
         blocks = self.template.variables
         x[blocks["design"]] = design
-        x[blocks["frequencies"]] = analysis.frequencies_hz
-        shapes = analysis.modal.shapes[:, analysis.indices] / setup.dof_scale[:, None]
+        x[blocks["frequencies"]] = analysis.modal.frequencies_hz[analysis.slot_indices]
+        shapes = analysis.modal.shapes[:, analysis.slot_indices] / setup.dof_scale[:, None]
         x[blocks["shapes"]] = shapes.T.ravel()
         for criterion in self.criteria:
             for name, values in criterion.initial(analysis, setup).items():
@@ -475,6 +482,7 @@ def _numbers(
         "nominal": system.parameters.nominal[list(structure.fixed)],
         "design_lower": space.lower,
         "design_span": space.span,
+        "design_angles": space.fixed_angles,
         "dof_scale": setup.dof_scale,
         "omega2_ref": setup.residual_scale,
     }
@@ -527,10 +535,7 @@ def transcribe(setup: Setup, criteria: Sequence[Criterion]) -> FullSpace:
     structure = structure_of(setup, criteria)
     system = setup.system
     shared = template(
-        structure,
-        system.function,
-        system.parameters.names,
-        lambda: (system.dynamic_function, system.element_function),
+        structure, system.function, lambda: (system.dynamic_function, system.element_function)
     )
     transcription = FullSpace(
         setup, criteria, structure, _numbers(setup, criteria, structure, shared)
