@@ -153,3 +153,12 @@ load_cases:
 limits:
   deflection_mm: {left: [10, 10, 10], right: [10, 10, 10], rear: [10, 10, 10]}
   force_n: {left: [2500, 2500, 2500], right: [2500, 2500, 2500], rear: [2500, 2500, 2500]}
+
+# The tolerances of the parts as built, for `mountopt robustness` and `optimization.robust`
+# (or `mountopt solve --robust worst_case`). OUR ASSUMPTION (the paper gives none): +-10 % on
+# every element's stiffness along each of its axes, uniform; rubber mounts ship with about
+# +-10-15 % (nvh-calculation studies +-5/10/15 %). The body bushings are rubber too, and are
+# toleranced alike: 21 toleranced stiffnesses in the 12-DOF variant.
+tolerances:
+  stiffness_percent: 10
+  distribution: uniform      # or normal, the percentage read as 3 sigma
