@@ -311,8 +311,10 @@ def default_out(problem: str) -> Path:
 )
 @click.option(
     "--scheduler",
-    help="Screen on a dask.distributed cluster (`local:N` or a scheduler's address); the "
-    "starts run here. Same seed, same result.",
+    help="Run the search's screening and its local solves on a dask.distributed cluster "
+    "(`local:N` starts N worker processes here, else a scheduler's address such as "
+    "tcp://host:8786): starts are solved ahead, as many at once as there are workers. "
+    "Same seed, same result as without it.",
 )
 @verbose_option
 @json_option

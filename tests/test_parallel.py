@@ -1,5 +1,5 @@
 """The batch studies on a dask.distributed cluster give the numbers of a run in this process:
-the Monte Carlo and corners, the search's screening, Sobol indices, sweeps."""
+the Monte Carlo and corners, the search's screening and starts, Sobol indices, sweeps."""
 
 from __future__ import annotations
 
@@ -83,6 +83,32 @@ def test_the_search_is_the_same_on_the_cluster(cluster, oem):
     there = optimize.search(oem, settings, executor=cluster)
     assert here.search.to_json() == there.search.to_json()
     assert np.array_equal(here.design_values, there.design_values)
+
+
+def test_the_starts_run_on_the_cluster_and_the_search_is_unchanged(cluster, oem, monkeypatch):
+    """Starts solved ahead on the workers, refinements between them, no early stop: every
+    start's result as in this process, and each start solved on the cluster exactly once."""
+    from mountopt.optimize import multistart
+    from mountopt.problem import SearchSettings
+
+    settings = SearchSettings(screen=1024, starts=7, hits=0)
+    here = optimize.search(oem, settings)
+    batches = []
+    solve_ahead = multistart._solve_ahead
+
+    def recorded(executor, problem, solver, bound_response, k, design, queue):
+        ahead = solve_ahead(executor, problem, solver, bound_response, k, design, queue)
+        batches.append(sorted(ahead))
+        return ahead
+
+    monkeypatch.setattr(multistart, "_solve_ahead", recorded)
+    there = optimize.search(oem, settings, executor=cluster)
+    assert here.search.to_json() == there.search.to_json()
+    assert np.array_equal(here.design_values, there.design_values)
+    refinements = {k for k in range(7) if k % multistart.REFINE_EVERY == 3}
+    solved = [k for batch in batches for k in batch]
+    assert len(solved) == len(set(solved)) and not refinements & set(solved)
+    assert max(len(b) for b in batches) == 2  # both workers busy
 
 
 def test_sobol_and_the_sweep_are_the_same_on_the_cluster(cluster, oem):

@@ -27,6 +27,7 @@ time cap stops it (it is far above what the defaults need, and the result says s
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
@@ -37,6 +38,7 @@ import numpy as np
 from ..analysis.tracked import TrackedBatch, analyse_batch
 from ..criteria import Decoupling, Section
 from ..criteria.base import Setup
+from ..design import DesignSpace
 from ..parallel import Executor, InProcess, digest, kept
 from ..problem import Optimization, Problem, SearchSettings
 from ..solvers import Status
@@ -362,13 +364,12 @@ def _independent_hits(
 
 
 def _perturbed(
-    preparations: list[Prepared], solutions: list[Solution], rng: np.random.Generator
+    space: DesignSpace, solutions: list[Solution], rng: np.random.Generator
 ) -> np.ndarray:
     """A refinement start: the best verified optimum so far, each normalized variable moved
     by a normal step of `PERTURBATION` (clipped to the bounds). Better optima often lie next
     to a good one, in a neighbouring combination of active bounds."""
     best = _best(solutions)
-    space = preparations[best].space
     design = space.normalized(solutions[best].design_values)
     return np.clip(design + rng.normal(0.0, PERTURBATION, design.size), 0.0, 1.0)
 
@@ -397,8 +398,10 @@ def explore(
     """The search (see the module's text) with `settings`, by default the file's
     `optimization.search`. `bound_response` searches the Pareto front's epsilon-constraint
     NLP (with epsilon unbounded: min F1). The screening runs on `executor` (default: in this
-    process), in tasks whose results do not depend on where they run; the starts run here,
-    one after another, since each depends on those before (the stop, the refinements)."""
+    process), in tasks whose results do not depend on where they run. With more than one
+    worker, the starts whose designs are already known (the screened ones, up to the next
+    refinement) are solved ahead on the workers, and taken in turn: the search stops where
+    it would stop here, with the same result."""
     begin = time.perf_counter()
     base = prepare(problem, solver, bound_response=bound_response)
     settings = settings or base.settings.search
@@ -413,8 +416,9 @@ def explore(
     queue = [screening.designs[k] for k in candidates] if screening is not None else []
     rng = np.random.default_rng(settings.seed)
     solutions: list[Solution] = []
-    preparations: list[Prepared] = []
+    designs: list[np.ndarray] = []
     independent: list[bool] = []
+    ahead: dict[int, Solution] = {}  # solved on the cluster before their turn
     build = base.build_s
     stop = Stop.STARTS
     for k in (progress or (lambda items: items))(range(settings.starts)):
@@ -426,20 +430,22 @@ def explore(
             if not _any_optimal(solutions):
                 stop = Stop.CANDIDATES
                 break
-            design = _perturbed(preparations, solutions, rng)
+            design = _perturbed(base.space, solutions, rng)
             refine = True
         else:
             design = queue.pop(0)
-        prepared = (
-            base
-            if k == 0
-            else prepare(problem, solver, design=design, bound_response=bound_response)
-        )
-        started = time.perf_counter()
-        function = create_solver(prepared)
-        build += time.perf_counter() - started + (prepared.build_s if k else 0.0)
-        solutions.append(solve(prepared, design, function))
-        preparations.append(prepared)
+        if k not in ahead and executor is not None and executor.workers > 1 and not refine:
+            ahead = _solve_ahead(executor, problem, solver, bound_response, k, design, queue)
+        if k in ahead:
+            solution = ahead.pop(k)
+        else:
+            prepared = base if k == 0 else _prepare_start(problem, solver, design, bound_response)
+            started = time.perf_counter()
+            function = create_solver(prepared)
+            build += time.perf_counter() - started + (prepared.build_s if k else 0.0)
+            solution = solve(prepared, design, function)
+        solutions.append(solution)
+        designs.append(design)
         independent.append(not refine)
         if settings.hits and _independent_hits(solutions, independent, settings) >= settings.hits:
             stop = Stop.CONFIRMED
@@ -466,7 +472,50 @@ def explore(
         wall_s=sum(s.wall_s for s in solutions),
         build_s=build,
     )
-    return Found(solution, preparations[best])
+    prepared = base if best == 0 else _prepare_start(problem, solver, designs[best], bound_response)
+    return Found(solution, prepared)
+
+
+def _prepare_start(
+    problem: Problem, solver: str | None, design: np.ndarray, bound_response: bool
+) -> Prepared:
+    return prepare(problem, solver, design=design, bound_response=bound_response)
+
+
+def solve_start(task: tuple[Problem, str | None, np.ndarray, bool, bool]) -> Solution:
+    """One start of the search, prepared and solved (a task: it may run anywhere; the
+    solver is built once per process and structure, as here)."""
+    problem, solver, design, bound_response, initial = task
+    with _ONE_SOLVE:  # a cached CasADi solver is not safe to call from two threads
+        prepared = prepare(problem, solver, bound_response=bound_response)
+        if not initial:
+            prepared = _prepare_start(problem, solver, design, bound_response)
+        return solve(prepared, design, create_solver(prepared))
+
+
+_ONE_SOLVE = threading.Lock()  # per process: a worker with several threads solves in turn
+
+
+def _solve_ahead(
+    executor: Executor,
+    problem: Problem,
+    solver: str | None,
+    bound_response: bool,
+    k: int,
+    design: np.ndarray,
+    queue: list[np.ndarray],
+) -> dict[int, Solution]:
+    """Starts k, k + 1, ... solved at once on the executor's workers: as many as it has,
+    up to the next refinement (whose design depends on the optima before it) and the end of
+    the queue. The search takes them in turn and stops where it would have stopped anyway,
+    so the result is the one of a search in this process (the rest are discarded)."""
+    count = min(executor.workers, len(queue) + 1)
+    if REFINE_EVERY:
+        phase = k % REFINE_EVERY
+        count = min(count, REFINE_EVERY if phase == REFINE_EVERY - 1 else REFINE_EVERY - 1 - phase)
+    upcoming = [design, *queue[: count - 1]]
+    tasks = [(problem, solver, d, bound_response, k + j == 0) for j, d in enumerate(upcoming)]
+    return dict(zip(range(k, k + count), executor.map(solve_start, tasks), strict=True))
 
 
 def search(
