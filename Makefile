@@ -18,7 +18,7 @@ solve: install
 	$(BIN)/mountopt solve problems/oem.yaml
 
 test: install
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2
 
 # Every table and figure of the paper's studies, and the optimization, into results/oem/;
 # the 13-DOF vehicle's modes before and after its optimization into results/vehicle13/.
