@@ -18,7 +18,7 @@ solve: install
 	$(BIN)/mountopt solve problems/oem.yaml
 
 test: install
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2
 
 # Every table and figure of the paper's studies, and the optimization, into results/oem/;
 # the 13-DOF vehicle's modes before and after its optimization into results/vehicle13/.
@@ -43,6 +43,10 @@ reproduce: install
 	$(BIN)/mountopt modes $(VEHICLE) --out $(VEHICLE_OUT) > /dev/null
 	$(BIN)/mountopt solve $(VEHICLE) --out $(VEHICLE_OUT)
 	$(BIN)/mountopt modes $(VEHICLE_OUT)/optimized.yaml --out $(VEHICLE_OUT)/after > /dev/null
+	$(BIN)/mountopt robustness $(OEM) --design $(OUT)/optimized.yaml --samples 100000 --corners --out $(OUT) > /dev/null
+	$(BIN)/mountopt solve $(OEM) --robust worst_case --out $(OUT)/robust > /dev/null
+	$(BIN)/mountopt robustness $(OEM) --design $(OUT)/robust/optimized.yaml --samples 100000 --corners --out $(OUT)/robust > /dev/null
+	$(BIN)/mountopt solve $(OEM) --robust sigma --out $(OUT)/robust_sigma > /dev/null
 
 export: install
 	$(BIN)/mountopt export problems/oem.yaml --format all

@@ -63,6 +63,9 @@ class Budget:
     search_sizes: tuple[int, ...] = (1, 2, 3)  # bodies: 6, 12 and 18 DOF
     reference_starts: int = 256
     startup_repeats: int = 5
+    monte_carlo_samples: int = 1_000_000  # the tolerances' Monte Carlo, in this process
+    dask_samples: int = 200_000  # per run on 1, 2 and 4 local dask workers
+    dask_workers: tuple[int, ...] = (1, 2, 4)
 
 
 QUICK = Budget(
@@ -79,6 +82,9 @@ QUICK = Budget(
     search_sizes=(1,),
     reference_starts=8,
     startup_repeats=1,
+    monte_carlo_samples=20_000,
+    dask_samples=20_000,
+    dask_workers=(1, 2),
 )
 
 
@@ -135,9 +141,9 @@ def run_mountopt(problem: Problem, configuration: Configuration, primer: Problem
         solve_s,
         prepared,
         solution,
-        nlp_evaluations(function),
+        solution.evaluations,
         SOLVERS.hits > hits,
-        evaluation_seconds(function),
+        solution.function_s,
     )
 
 
@@ -153,21 +159,6 @@ CONFIGURATIONS = {  # the default first: every ratio refers to it
     "mountopt_full_sqpmethod": Configuration("sqpmethod", "full"),
     "mountopt_full_sqpmethod_cached": Configuration("sqpmethod", "full", "cached"),
 }
-
-
-def nlp_evaluations(function: Any) -> int:
-    """Calls of the NLP's functions (f, g, their derivatives, the Hessian) in the last solve.
-
-    Read from the statistics directly: `Solution.evaluations` sums IPOPT's counter names,
-    and sqpmethod counts under others (n_call_nlp_fg, n_call_nlp_jac_fg).
-    """
-    stats = function.stats()
-    return sum(int(v or 0) for k, v in stats.items() if k.startswith("n_call_nlp_"))
-
-
-def evaluation_seconds(function: Any) -> float:
-    stats = function.stats()
-    return sum(float(v or 0) for k, v in stats.items() if k.startswith("t_wall_nlp_"))
 
 
 def solution_design(prepared: Prepared, solution: Solution) -> np.ndarray:
@@ -452,6 +443,68 @@ def batch(budget: Budget, log: Callable[[str], None]) -> dict[str, Any]:
         "loop_per_s": budget.loop_designs / loop.median,
         "speedup": (budget.batch_designs / analysis.median) / (budget.loop_designs / loop.median),
         "max_relative_frequency_difference": float(agreement),
+    }
+
+
+# --- the Monte Carlo of the tolerances -----------------------------------------------------
+
+
+def _rates(result) -> dict[str, Any]:
+    rates = result.monte_carlo
+    return {
+        "pass_rate": rates.pass_rate,
+        "criteria": {c.key: c.pass_rate for c in rates.criteria},
+    }
+
+
+def monte_carlo(budget: Budget, log: Callable[[str], None]) -> dict[str, Any]:
+    """oem.yaml's +-10 % uniform tolerances on its 21 stiffnesses at the nominal optimum
+    (results/oem/optimized.yaml): the million samples in this process (2 threads), then the
+    same seeded work on 1, 2 and 4 local dask workers, checked equal."""
+    from mountopt.parallel import executor
+    from mountopt.schema import load_problem
+    from mountopt.studies.robustness import robustness
+
+    problem = load_problem(OEM)
+    design = load_problem(ROOT / "results" / "oem" / "optimized.yaml")
+    robustness(problem, design, samples=20_000)  # warm-up: the reduced functions built
+    samples = budget.monte_carlo_samples
+    log(f"  {samples:,} samples in this process")
+    elapsed, result = timed(lambda: robustness(problem, design, samples=samples, seed=0))
+    local = {
+        "samples": samples,
+        "parameters": len(result.tolerances),
+        "tolerances": result.tolerances.describe(),
+        "time_s": elapsed,
+        "per_s": samples / elapsed,
+        **_rates(result),
+    }
+    reference = robustness(problem, design, samples=budget.dask_samples, seed=1)
+    runs = []
+    for workers in budget.dask_workers:
+        with executor(f"local:{workers}") as runner:
+            robustness(problem, design, samples=workers * 16_384, executor=runner)  # warm-up
+            log(f"  {budget.dask_samples:,} samples on {workers} local dask workers")
+            elapsed, on_dask = timed(
+                lambda runner=runner: robustness(
+                    problem, design, samples=budget.dask_samples, seed=1, executor=runner
+                )
+            )
+        runs.append(
+            {
+                "workers": workers,
+                "time_s": elapsed,
+                "per_s": budget.dask_samples / elapsed,
+                "same_as_in_process": bool(
+                    np.array_equal(on_dask.frequencies_hz, reference.frequencies_hz)
+                    and _rates(on_dask) == _rates(reference)
+                ),
+            }
+        )
+    return {
+        "in_process": local,
+        "dask": {"samples": budget.dask_samples, "runs": runs},
+        "cores": os.cpu_count(),
     }
 
 

@@ -103,6 +103,14 @@ def out_option(files: str, default: str = "results/<problem file stem>/"):
     )
 
 
+scheduler_option = click.option(
+    "--scheduler",
+    help="Run the batch work on a dask.distributed cluster: `local:N` starts N worker "
+    "processes on this machine, any other value is a scheduler's address "
+    "(tcp://host:8786). Same seed, same results as without it. Needs "
+    "pip install 'mountopt[distributed]'.",
+)
+
 variant_option = click.option(
     "--variant", help="The variant to use (default: the first in the file)."
 )
@@ -307,6 +315,21 @@ transcription_option = click.option(
     type=int,
     help="Seed of the search's screening sample (default: optimization.search.seed, else 0).",
 )
+@click.option(
+    "--robust",
+    type=click.Choice(["worst_case", "sigma"]),
+    help="Put the constraints in their first-order robust form against the file's "
+    "`tolerances` (overrides optimization.robust.method): worst_case over the tolerance box, "
+    "or mean +- k sigma. Also searches the nominal problem, and checks both optima by a Monte "
+    "Carlo of the tolerances.",
+)
+@click.option(
+    "--scheduler",
+    help="Run the search's screening and its local solves on a dask.distributed cluster "
+    "(`local:N` starts N worker processes here, else a scheduler's address such as "
+    "tcp://host:8786): starts are solved ahead, as many at once as there are workers. "
+    "Same seed, same result as without it.",
+)
 @verbose_option
 @json_option
 def solve(
@@ -317,6 +340,8 @@ def solve(
     local: bool,
     starts: int | None,
     seed: int | None,
+    robust: str | None,
+    scheduler: str | None,
     verbose: bool,
     as_json: bool,
 ) -> None:
@@ -344,11 +369,14 @@ def solve(
     from . import optimize, solvers
     from .output import optimization as output
     from .output.files import to_json
+    from .parallel import scheduler_address
 
     if local and starts is not None:
         raise InputError(["--local: runs one start; leave out --starts"])
     loaded = _load(problem)
     _check_search_flags(starts, seed)
+    if robust is not None:
+        loaded = _with_robust(loaded, robust)
     with _results(_out(out, problem)) as results:  # --out is checked before any work
         # Prepared once, here: it validates the block and the solver before any work, and the
         # forked child that searches inherits it (its first start).
@@ -356,16 +384,18 @@ def solve(
         settings = _search_settings(prepared.settings.search, local, starts, seed)
         progress = _progress("starts", enabled=not as_json)
         try:
-            solution = _isolated(
-                verbose,
-                optimize.search,
-                loaded,
-                settings,
-                solver,
-                progress,
-                transcription,
-                prepared,
-            )
+            with scheduler_address(scheduler) as address:
+                solution = _isolated(
+                    verbose,
+                    _search_on,
+                    address,
+                    loaded,
+                    settings,
+                    solver,
+                    progress,
+                    transcription,
+                    prepared,
+                )
         except solvers.SolverCrash as crash:
             name = prepared.settings.solver.name
             solution = optimize.failed_solution(
@@ -382,6 +412,37 @@ def solve(
             f"error: the solve is not optimal: {solution.status}: {solution.message}", err=True
         )
         sys.exit(EXIT_NOT_OPTIMAL)
+
+
+def _with_robust(problem: Problem, method: str) -> Problem:
+    """`--robust`: the file's problem with optimization.robust.method set."""
+    from dataclasses import replace
+
+    from .problem import RobustMethod, RobustSettings
+    from .tolerances import frequency_dependence
+
+    settings = problem.optimization
+    if settings is None:
+        raise InputError([f"--robust: {problem.source} has no `optimization` block"])
+    if problem.tolerances is None:
+        raise InputError(["--robust: needs the file's top-level `tolerances` block"])
+    if reason := frequency_dependence(problem.mounts):
+        raise InputError([f"--robust: {reason}"])
+    robust = replace(settings.robust or RobustSettings(), method=RobustMethod(method))
+    return replace(problem, optimization=replace(settings, robust=robust))
+
+
+def _search_on(
+    address: str | None, problem: Problem, settings, solver, progress, transcription, prepared
+):
+    """The search, its screening on the scheduler at `address` (None: here). Runs in the
+    solver's child process, which connects to a cluster that the parent started; `prepared`
+    (the parent's, inherited by the fork) is its first start."""
+    from . import optimize
+    from .parallel import executor
+
+    with executor(address) as runner:
+        return optimize.search(problem, settings, solver, progress, runner, transcription, prepared)
 
 
 def _check_search_flags(starts: int | None, seed: int | None) -> None:
@@ -522,6 +583,7 @@ def _numbers(option: str, value: str) -> list[float]:
     help="Stiffness components to scale (the mounts' local axes).",
 )
 @out_option("sweep.csv and one figure per direction, sweep_<direction>.png (like Figs. 4-6)")
+@scheduler_option
 @json_option
 def sweep(
     problem: str,
@@ -530,6 +592,7 @@ def sweep(
     mounts: str | None,
     directions: str,
     out: str | None,
+    scheduler: str | None,
     as_json: bool,
 ) -> None:
     """Natural frequencies as one mount stiffness component is scaled (Figs. 4-6).
@@ -539,10 +602,11 @@ def sweep(
     order, and each frequency is shown divided by its nominal value.
     """
     from .output import studies as output
+    from .parallel import executor
     from .studies import sweep as sweep_study
 
     loaded = _load(problem)
-    with _results(_out(out, problem)) as results:
+    with _results(_out(out, problem)) as results, executor(scheduler) as runner:
         result = sweep_study.stiffness_sweep(
             loaded,
             variant,
@@ -550,6 +614,7 @@ def sweep(
             _names(mounts),
             _names(directions),
             _progress("sweep", enabled=not as_json),
+            runner,
         )
         written = results.final(output.write_sweep(result, results.stage))
     _emit(output.sweep_document(result), output.format_sweep(result) + _wrote(written), as_json)
@@ -580,6 +645,7 @@ def sweep(
     help="local: also the derivatives by the mount positions (Hz per mm).",
 )
 @out_option("sensitivity_<method>.csv and its Pareto charts (like Fig. 7)")
+@scheduler_option
 @json_option
 def sensitivity(
     problem: str,
@@ -589,6 +655,7 @@ def sensitivity(
     seed: int,
     positions: bool,
     out: str | None,
+    scheduler: str | None,
     as_json: bool,
 ) -> None:
     """How the powertrain modes' frequencies and decoupling rates depend on the mounts (Fig. 7).
@@ -613,9 +680,17 @@ def sensitivity(
                 output.format_local_sensitivity(result),
             )
         else:
-            result = sensitivity_study.sobol_sensitivity(
-                loaded, variant, samples, seed, progress=_progress("sobol", enabled=not as_json)
-            )
+            from .parallel import executor
+
+            with executor(scheduler) as runner:
+                result = sensitivity_study.sobol_sensitivity(
+                    loaded,
+                    variant,
+                    samples,
+                    seed,
+                    progress=_progress("sobol", enabled=not as_json),
+                    executor=runner,
+                )
             written = output.write_sobol(result, results.stage)
             document, text = output.sobol_document(result), output.format_sobol(result)
         written = results.final(written)
@@ -808,6 +883,77 @@ def tra(problem: str, variant: str | None, out: str | None, as_json: bool) -> No
     result = analyse_tra(system)
     written = output.write_tra(result, system, _out(out, problem))
     _emit(output.tra_document(result), output.format_tra(result) + _wrote(written), as_json)
+
+
+@main.command()
+@problem_argument
+@click.option(
+    "--design",
+    "design_file",
+    type=click.Path(dir_okay=False),
+    help="A problem file whose design variables' values to study, e.g. the optimized.yaml "
+    "of a solve (default: the file's initial design).",
+)
+@click.option(
+    "--samples",
+    type=click.IntRange(min=0),
+    default=10_000,
+    show_default=True,
+    help="Monte Carlo samples of the tolerances.",
+)
+@click.option(
+    "--corners",
+    "with_corners",
+    is_flag=True,
+    help="Also every corner of the tolerance box (2^k for k toleranced parameters; beyond "
+    "2^16, a seeded sample of 65536 of them).",
+)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@scheduler_option
+@out_option(
+    "robustness.json, robustness.csv and the histograms robustness_frequencies.png and "
+    "robustness_rates.png"
+)
+@json_option
+def robustness(
+    problem: str,
+    design_file: str | None,
+    samples: int,
+    with_corners: bool,
+    seed: int,
+    scheduler: str | None,
+    out: str | None,
+    as_json: bool,
+) -> None:
+    """How a design fares as built: a Monte Carlo of the file's `tolerances`.
+
+    Each sample scatters every toleranced stiffness (per element and axis) and position
+    within the file's tolerances (uniform, or normal with the tolerance as 3 sigma) about
+    the design, and checks every constraint in force of the `optimization` block with the
+    batched modal and static analysis. Prints the pass rate of each constraint and of all
+    of them together, the worst sample, and the 1st, 50th and 99th percentiles of each
+    tracked mode's frequency and decoupling rate; with --corners, the same over the corners
+    of the tolerance box. Writes the histograms of the frequencies (the band marked) and of
+    the rates.
+    """
+    from . import limits
+    from .output import robustness as output
+    from .parallel import executor
+    from .schema import load_problem
+    from .studies.robustness import robustness as robustness_study
+
+    loaded = _load(problem)
+    limits.check_count("samples", samples, 0, limits.MAX_MONTE_CARLO_SAMPLES)
+    limits.check_seed(seed)
+    design = load_problem(design_file) if design_file else None  # its warnings are PROBLEM's
+    with _results(_out(out, problem)) as results, executor(scheduler) as runner:
+        result = robustness_study(loaded, design, samples, seed, with_corners, runner)
+        written = results.final(output.write_robustness(result, results.stage))
+    _emit(
+        output.robustness_document(result),
+        output.format_robustness(result) + _wrote(written),
+        as_json,
+    )
 
 
 EXPORT_FORMATS = ("nl", "casadi", "c")

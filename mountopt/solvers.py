@@ -132,6 +132,7 @@ class SolverRun:
     objective: float | None
     message: str = ""
     evaluations: int = 0
+    function_s: float = 0.0  # of wall_s, the time in the NLP's functions (f, g, derivatives)
     g: np.ndarray | None = None  # the constraints at x
     lam_g: np.ndarray | None = None  # their Lagrange multipliers (casadi's sign: < 0 on a lower
     lam_x: np.ndarray | None = None  # bound, > 0 on an upper), and those of the bounds on x
@@ -222,7 +223,8 @@ def build(
     if functions is not None:
         merged = {**merged, **functions(plugin, merged)}
     try:
-        return ca.nlpsol(f"mountopt_{plugin}", plugin, nlp, merged)
+        with _silenced():  # qpOASES prints a banner for each QP solver it makes
+            return ca.nlpsol(f"mountopt_{plugin}", plugin, nlp, merged)
     except RuntimeError as error:
         raise InputError([f"solver.options: {plugin} refused them: {error}"]) from None
 
@@ -285,6 +287,7 @@ def run(solver: ca.Function, name: str, arguments: dict[str, np.ndarray]) -> Sol
     except RuntimeError:  # seen with sqpmethod: a null return status
         stats = {"return_status": "unknown (the solver returned no statistics)"}
     evaluations = sum(int(stats.get(k, 0) or 0) for k in _EVALUATION_KEYS)
+    function_s = sum(float(v or 0) for k, v in stats.items() if k.startswith("t_wall_nlp_"))
     return SolverRun(
         status=_status(stats),
         solver=name,
@@ -294,6 +297,7 @@ def run(solver: ca.Function, name: str, arguments: dict[str, np.ndarray]) -> Sol
         x=np.array(result["x"]).ravel(),
         objective=float(result["f"]),
         evaluations=evaluations,
+        function_s=function_s,
         g=np.array(result["g"]).ravel(),
         lam_g=np.array(result["lam_g"]).ravel(),
         lam_x=np.array(result["lam_x"]).ravel(),

@@ -10,7 +10,7 @@ import pytest
 from conftest import ROOT, run_cli
 from kkt import kkt_residual
 
-from mountopt.optimize import clear_caches, explore, local_settings, prepare, search, solve
+from mountopt.optimize import explore, local_settings, prepare, search, solve
 from mountopt.optimize.multistart import Stop, distinct_starts, screen
 from mountopt.problem import SearchSettings
 from mountopt.schema import load_problem
@@ -66,13 +66,9 @@ def test_the_summary_counts_what_it_ran(found):
     assert summary.stop in (Stop.CONFIRMED, Stop.STARTS)
 
 
-def test_the_same_seed_gives_the_same_search(two_basins):
-    """Bit for bit from the same state of the caches, as in every new process: a solver that
-    has solved before (sqp) hot-starts qpOASES from its last QP, which moves the last digits."""
-    clear_caches(memory_only=True)
-    first = search(two_basins)
-    clear_caches(memory_only=True)
+def test_the_same_seed_gives_the_same_search(two_basins, found):
     again = search(two_basins)
+    first = found.solution
     np.testing.assert_array_equal(again.design_values, first.design_values)
     assert again.search.results == first.search.results
     assert again.search.optima == first.search.optima and again.search.stop == first.search.stop

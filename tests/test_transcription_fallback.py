@@ -35,6 +35,7 @@ OEM_CASES = {  # what the reduced transcription does not take: the field its not
         ("optimization", "constraints", "tra_angle_deg"), 15
     ),
     "optimization.frame": setting(("optimization", "frame"), "tra"),
+    "optimization.robust": setting(("optimization", "robust"), {"method": "worst_case"}),
     "optimization.variables: mounts.left.orientation.euler_deg.z": _variable(
         {"path": "mounts.left.orientation.euler_deg.z", "lower": -10, "upper": 10}
     ),

@@ -28,9 +28,9 @@ from ..analysis.tracked import DesignAnalysis, ModeReport, Tracking, analyse_des
 from ..cache import DISK, StructureCache, clear_all, clear_everything
 from ..criteria import BodyResponse, Check, Decoupling, Section
 from ..criteria.base import Setup
-from ..design import DesignSpace, design_space
+from ..design import DesignSpace
 from ..errors import InputError
-from ..model import System, build_system
+from ..model import System
 from ..problem import Optimization, Problem
 from ..solvers import Status
 from ..transcription import full_space, reduced
@@ -39,6 +39,7 @@ from ..transcription.nlp import Nlp
 
 if TYPE_CHECKING:
     from .multistart import SearchSummary
+    from .robust import RobustnessCheck
 
 AGREEMENT_TOLERANCE = 1e-6  # NLP eigenpairs vs. the numeric analysis (Hz relative; rates)
 VIOLATION_TOLERANCE = 1e-6  # in each criterion's unit; fraction of range for design bounds
@@ -89,7 +90,7 @@ class Solution:
     iterations: int
     wall_s: float  # solver time, summed over starts
     build_s: float  # model, formulation and solver set-up
-    evaluations: int
+    evaluations: int  # calls of the NLP's functions (f, g, their derivatives, the Hessian)
     objective: float | None  # the NLP's objective (weighted, normalized) at the solution
     design_values: np.ndarray  # SI
     design: dict[str, float | list[float]]  # file units, by path
@@ -99,8 +100,10 @@ class Solution:
     search: SearchSummary | None = None  # how the search found it; None: one local solve
     x: np.ndarray | None = field(default=None, repr=False)
     active: tuple[ActiveConstraint, ...] = ()  # at a verified optimum: what holds it back
+    robustness: RobustnessCheck | None = None  # a robust optimum against the nominal one
     transcription: str = Kind.FULL.value  # the transcription the solver ran
     fallback: str = ""  # why the default reduced transcription gave way to the full one
+    function_s: float = 0.0  # of wall_s, the time in the NLP's functions
 
     @property
     def starts(self) -> int:
@@ -254,32 +257,21 @@ def prepare(
     choice = choose_transcription(settings, transcription)
     if settings.solver.name is not None:
         solvers.resolve(settings.solver.name, settings.solver.options, "optimization.solver.name")
-    system = build_system(problem, settings.variant)
-    space = design_space(settings.variables, system.parameters)
-    others = tuple(label for c in settings.criteria for label in c.tracked_modes())
-    tracking = Tracking.of(system, problem.powertrain, settings.frame, others)
-    nominal = system.parameters.nominal
-    initial = analyse_design(
-        system, space.parameters(space.normalized(space.initial), nominal), tracking
-    )
-    at_start = (
-        initial
-        if design is None
-        else analyse_design(system, space.parameters(design, nominal), tracking)
-    )
-    order = tuple(int(j) for j in np.argsort(at_start.frequencies_hz, kind="stable"))
-    setup = Setup(problem, system, space, settings, tracking, order, initial, start=at_start)
+    setup = Setup.build(problem, settings)
+    if design is not None:
+        at_start = setup.space.parameters(design, setup.system.parameters.nominal)
+        setup = Setup.build(problem, settings, setup.initial.p, at_start)
     settings, fallback = _settle(choice, settings, setup)
     setup = replace(setup, settings=settings)
     module = reduced if settings.solver.transcription == Kind.REDUCED else full_space
     return Prepared(
         problem,
         settings,
-        system,
-        space,
+        setup.system,
+        setup.space,
         setup,
         module.transcribe(setup, settings.criteria),
-        report(setup, initial),
+        report(setup, setup.initial),
         time.perf_counter() - start,
         fallback,
     )
@@ -298,14 +290,31 @@ def create_solver(prepared: Prepared) -> ca.Function:
     options = json.dumps(solver.options, sort_keys=True, default=repr)
     transcription = prepared.transcription
     key = (transcription.kind, transcription.structure, solver.name, options)
-    template = transcription.template
+    if transcription.template.solver_options is None:  # pure SX: on disk for later processes
+        return SOLVERS.get(key, lambda: DISK.function(key, lambda: _build(prepared)))
+    return SOLVERS.get(key, lambda: _build(prepared))
 
-    def build() -> ca.Function:
-        return solvers.build(template.problem(), solver.name, solver.options, template.options)
 
-    if template.solver_options is None:  # pure SX: saved on disk for later processes
-        return SOLVERS.get(key, lambda: DISK.function(key, build))
-    return SOLVERS.get(key, build)
+def _build(prepared: Prepared) -> ca.Function:
+    solver, template = prepared.settings.solver, prepared.transcription.template
+    return solvers.build(template.problem(), solver.name, solver.options, template.options)
+
+
+# Plugins whose solver keeps state from one call to the next: sqpmethod's QP solver (qpOASES)
+# hot-starts from the last QP it solved, in an earlier solve too, so a solve's last digits
+# would move with what the process solved before (and with where a search's start runs).
+STATEFUL_PLUGINS = frozenset({"sqpmethod"})
+
+
+def _for_one_solve(prepared: Prepared, solver: ca.Function) -> ca.Function:
+    """`solver`, or a new one where it keeps state between calls and builds in about a
+    millisecond (the reduced transcription hands it its own derivatives): each such solve
+    then runs as the first of its process. (A full-space sqpmethod solver, whose build is
+    CasADi's symbolic derivatives, is reused with its state.)"""
+    settings = prepared.settings.solver
+    plugin, _ = solvers.resolve(settings.name, settings.options)
+    cheap = prepared.transcription.template.solver_options is not None
+    return _build(prepared) if cheap and plugin in STATEFUL_PLUGINS else solver
 
 
 def clear_caches(memory_only: bool = False) -> None:
@@ -436,6 +445,7 @@ def _solution(
         x=run.x,
         transcription=prepared.settings.solver.transcription,
         fallback=prepared.fallback,
+        function_s=run.function_s,
     )
 
 
@@ -477,6 +487,7 @@ def solve(
             iterations=first.iterations + run.iterations,
             wall_s=first.wall_s + run.wall_s,
             evaluations=first.evaluations + run.evaluations,
+            function_s=first.function_s + run.function_s,
             return_status=f"{run.return_status} ({prepared.settings.solver.name} stopped short: "
             f"{first.return_status} after {first.iterations} iterations; {successor} from the "
             "same start)",
@@ -488,6 +499,7 @@ def solve(
 def _run(prepared: Prepared, solver: ca.Function, nlp: Nlp) -> solvers.SolverRun:
     if nlp.template.begin is not None:
         nlp.template.begin(nlp.p0)
+    solver = _for_one_solve(prepared, solver)
     return solvers.run(solver, prepared.settings.solver.name, nlp.solver_arguments())
 
 

@@ -27,6 +27,7 @@ time cap stops it (it is far above what the defaults need, and the result says s
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
@@ -37,7 +38,9 @@ import numpy as np
 from ..analysis.tracked import TrackedBatch, analyse_batch
 from ..criteria import Decoupling, Section
 from ..criteria.base import Setup
-from ..problem import Problem, SearchSettings
+from ..design import DesignSpace
+from ..parallel import Executor, InProcess, digest, kept
+from ..problem import Optimization, Problem, SearchSettings
 from ..solvers import Status
 from .local import Prepared, Solution, create_solver, prepare, solve
 
@@ -185,15 +188,33 @@ def sample(size: int, count: int, seed: int) -> np.ndarray:
     return (strata + rng.random((count, size))) / count
 
 
-def screen(prepared: Prepared, count: int, seed: int) -> Screening:
-    """The sample of the design box, analysed in one batch and scored."""
-    space, system = prepared.space, prepared.system
-    designs = sample(space.size, count, seed)
+SCREEN_CHUNK = 1024  # designs per task of the screening
+
+
+def screen_chunk(task: tuple[Problem, Optimization, np.ndarray]) -> tuple[np.ndarray, ...]:
+    """Each design's mode order, objective and violation (a task: it may run anywhere)."""
+    problem, settings, designs = task
+    setup = kept(digest(("screen", problem, settings)), lambda: Setup.build(problem, settings))
+    space, system = setup.space, setup.system
     parameters = space.parameter_rows(designs, system.parameters.nominal)
-    batch = analyse_batch(system, parameters, prepared.tracking)
-    setup = prepared.setup
+    varying = tuple(sorted(set(space.layout.written)))
+    batch = analyse_batch(system, parameters, setup.tracking, varying)
     orders = _nlp_orders(batch, setup)
-    return Screening(designs, orders, _objective(batch, setup), _violation(batch, setup, orders))
+    return orders, _objective(batch, setup), _violation(batch, setup, orders)
+
+
+def screen(
+    prepared: Prepared, count: int, seed: int, executor: Executor | None = None
+) -> Screening:
+    """The sample of the design box, analysed in batches (on `executor`) and scored."""
+    designs = sample(prepared.space.size, count, seed)
+    tasks = [
+        (prepared.problem, prepared.settings, designs[start : start + SCREEN_CHUNK])
+        for start in range(0, count, SCREEN_CHUNK)
+    ]
+    parts = (executor or InProcess()).map(screen_chunk, tasks)
+    orders, objective, violation = (np.concatenate(p) for p in zip(*parts, strict=True))
+    return Screening(designs, orders, objective, violation)
 
 
 def _nlp_orders(batch: TrackedBatch, setup: Setup) -> np.ndarray:
@@ -343,13 +364,12 @@ def _independent_hits(
 
 
 def _perturbed(
-    preparations: list[Prepared], solutions: list[Solution], rng: np.random.Generator
+    space: DesignSpace, solutions: list[Solution], rng: np.random.Generator
 ) -> np.ndarray:
     """A refinement start: the best verified optimum so far, each normalized variable moved
     by a normal step of `PERTURBATION` (clipped to the bounds). Better optima often lie next
     to a good one, in a neighbouring combination of active bounds."""
     best = _best(solutions)
-    space = preparations[best].space
     design = space.normalized(solutions[best].design_values)
     return np.clip(design + rng.normal(0.0, PERTURBATION, design.size), 0.0, 1.0)
 
@@ -373,12 +393,17 @@ def explore(
     solver: str | None = None,
     progress: Progress | None = None,
     bound_response: bool = False,
+    executor: Executor | None = None,
     transcription: str | None = None,
     prepared: Prepared | None = None,
 ) -> Found:
     """The search (see the module's text) with `settings`, by default the file's
     `optimization.search`. `bound_response` searches the Pareto front's epsilon-constraint
-    NLP (with epsilon unbounded: min F1). `transcription` is `prepare`'s; `prepared` is
+    NLP (with epsilon unbounded: min F1). The screening runs on `executor` (default: in this
+    process), in tasks whose results do not depend on where they run. With more than one
+    worker, the starts whose designs are already known (the screened ones, up to the next
+    refinement) are solved ahead on the workers, and taken in turn: the search stops where
+    it would stop here, with the same result. `transcription` is `prepare`'s; `prepared` is
     `prepare(problem, solver, bound_response=..., transcription=...)` where the caller has it
     (the first start's)."""
     begin = time.perf_counter()
@@ -387,7 +412,7 @@ def explore(
     )
     settings = settings or base.settings.search
     initial = base.space.normalized(base.space.initial)
-    screening = screen(base, settings.screen, settings.seed) if settings.screen else None
+    screening = screen(base, settings.screen, settings.seed, executor) if settings.screen else None
     screen_s = time.perf_counter() - begin
     candidates = (
         []
@@ -397,8 +422,9 @@ def explore(
     queue = [screening.designs[k] for k in candidates] if screening is not None else []
     rng = np.random.default_rng(settings.seed)
     solutions: list[Solution] = []
-    preparations: list[Prepared] = []
+    designs: list[np.ndarray] = []
     independent: list[bool] = []
+    ahead: dict[int, Solution] = {}  # solved on the cluster before their turn
     build = base.build_s
     stop = Stop.STARTS
     for k in (progress or (lambda items: items))(range(settings.starts)):
@@ -410,26 +436,27 @@ def explore(
             if not _any_optimal(solutions):
                 stop = Stop.CANDIDATES
                 break
-            design = _perturbed(preparations, solutions, rng)
+            design = _perturbed(base.space, solutions, rng)
             refine = True
         else:
             design = queue.pop(0)
-        prepared = (
-            base
-            if k == 0
-            else prepare(
-                problem,
-                solver,
-                design=design,
-                bound_response=bound_response,
-                transcription=transcription,
+        if k not in ahead and executor is not None and executor.workers > 1 and not refine:
+            start = Start(problem, solver, bound_response, transcription)
+            ahead = _solve_ahead(executor, start, k, design, queue)
+        if k in ahead:
+            solution = ahead.pop(k)
+        else:
+            prepared = (
+                base
+                if k == 0
+                else _prepare_start(problem, solver, design, bound_response, transcription)
             )
-        )
-        started = time.perf_counter()
-        function = create_solver(prepared)
-        build += time.perf_counter() - started + (prepared.build_s if k else 0.0)
-        solutions.append(solve(prepared, design, function))
-        preparations.append(prepared)
+            started = time.perf_counter()
+            function = create_solver(prepared)
+            build += time.perf_counter() - started + (prepared.build_s if k else 0.0)
+            solution = solve(prepared, design, function)
+        solutions.append(solution)
+        designs.append(design)
         independent.append(not refine)
         if settings.hits and _independent_hits(solutions, independent, settings) >= settings.hits:
             stop = Stop.CONFIRMED
@@ -456,7 +483,67 @@ def explore(
         wall_s=sum(s.wall_s for s in solutions),
         build_s=build,
     )
-    return Found(solution, preparations[best])
+    prepared = (
+        base
+        if best == 0
+        else _prepare_start(problem, solver, designs[best], bound_response, transcription)
+    )
+    return Found(solution, prepared)
+
+
+def _prepare_start(
+    problem: Problem,
+    solver: str | None,
+    design: np.ndarray,
+    bound_response: bool,
+    transcription: str | None,
+) -> Prepared:
+    return prepare(
+        problem, solver, design=design, bound_response=bound_response, transcription=transcription
+    )
+
+
+@dataclass(frozen=True)
+class Start:
+    """What every start of one search shares: the problem and how `prepare` takes it."""
+
+    problem: Problem
+    solver: str | None
+    bound_response: bool
+    transcription: str | None
+
+
+def solve_start(task: tuple[Start, np.ndarray, bool]) -> Solution:
+    """One start of the search, prepared and solved (a task: it may run anywhere; the
+    solver is built once per process and structure, as here)."""
+    start, design, initial = task
+    problem, solver, bound_response = start.problem, start.solver, start.bound_response
+    with _ONE_SOLVE:  # a cached CasADi solver is not safe to call from two threads
+        prepared = prepare(
+            problem, solver, bound_response=bound_response, transcription=start.transcription
+        )
+        if not initial:
+            prepared = _prepare_start(problem, solver, design, bound_response, start.transcription)
+        return solve(prepared, design, create_solver(prepared))
+
+
+_ONE_SOLVE = threading.Lock()  # per process: a worker with several threads solves in turn
+
+
+def _solve_ahead(
+    executor: Executor, start: Start, k: int, design: np.ndarray, queue: list[np.ndarray]
+) -> dict[int, Solution]:
+    """Starts k, k + 1, ... solved at once on the executor's workers: as many as it has,
+    up to the next refinement (whose design depends on the optima before it) and the end of
+    the queue. The search takes them in turn and stops where it would have stopped anyway,
+    so the result is the one of a search in this process (the rest are discarded)."""
+    count = min(executor.workers, len(queue) + 1)
+    if REFINE_EVERY:
+        phase = k % REFINE_EVERY
+        count = min(count, REFINE_EVERY if phase == REFINE_EVERY - 1 else REFINE_EVERY - 1 - phase)
+    upcoming = [design, *queue[: count - 1]]
+    tasks = [(start, d, k + j == 0) for j, d in enumerate(upcoming)]
+    return dict(zip(range(k, k + count), executor.map(solve_start, tasks), strict=True))
 
 
 def search(
@@ -464,13 +551,26 @@ def search(
     settings: SearchSettings | None = None,
     solver: str | None = None,
     progress: Progress | None = None,
+    executor: Executor | None = None,
     transcription: str | None = None,
     prepared: Prepared | None = None,
 ) -> Solution:
     """The best verified local optimum that the search finds, with its `SearchSummary`
     (`solution.search`). `settings` default to the file's `optimization.search`; `prepared`
-    is `prepare(problem, solver, transcription=transcription)` where the caller has it."""
+    is `prepare(problem, solver, transcription=transcription)` where the caller has it. With
+    `optimization.robust` in force, the robust optimum, checked by a Monte Carlo of the
+    tolerances beside the nominal optimum (`solution.robustness`, see `robust_search`)."""
+    if problem.optimization is not None and problem.optimization.robust is not None:
+        from .robust import robust_search
+
+        return robust_search(problem, settings, solver, progress, executor, transcription)
     found = explore(
-        problem, settings, solver, progress, transcription=transcription, prepared=prepared
+        problem,
+        settings,
+        solver,
+        progress,
+        executor=executor,
+        transcription=transcription,
+        prepared=prepared,
     )
     return found.solution

@@ -25,13 +25,16 @@ from ..criteria.base import (
     Criterion,
     Data,
     Numbers,
+    Section,
     Setup,
     SymbolicElement,
     SymbolicModel,
 )
 from ..design import DesignLayout
 from ..model import Topology
+from ..tolerances import ToleranceSet, tolerance_set
 from .nlp import Inequality, Nlp, Template
+from .robust import RobustStructure
 
 TWO_PI = 2 * np.pi
 
@@ -57,6 +60,7 @@ class Structure:
     tracking: Tracking
     criteria: tuple[tuple[type[Criterion], Hashable], ...]
     fixed_modal_frequency: bool = False  # modes take K'(X) at one frequency, a parameter
+    robust: RobustStructure | None = None  # the constraints in their robust form
 
     @property
     def n_dofs(self) -> int:
@@ -71,6 +75,21 @@ def in_registry_order(criteria: Sequence[Criterion]) -> tuple[Criterion, ...]:
     return tuple(sorted(criteria, key=lambda c: REGISTRY.index(type(c))))
 
 
+def setup_tolerances(setup: Setup) -> ToleranceSet:
+    """The toleranced parameters of a setup's problem and variant."""
+    designed = frozenset(int(i) for i in setup.space.indices)
+    return tolerance_set(setup.system, setup.problem.tolerances, designed)
+
+
+def robust_structure(setup: Setup) -> RobustStructure | None:
+    """The robust form the settings ask for, where the problem has tolerances to take."""
+    robust = setup.settings.robust
+    if robust is None or setup.problem.tolerances is None:
+        return None
+    parameters = tuple((t.index, t.relative) for t in setup_tolerances(setup).parameters)
+    return RobustStructure(robust.method, parameters) if parameters else None
+
+
 def structure_of(setup: Setup, criteria: Sequence[Criterion]) -> Structure:
     designed = set(setup.space.layout.written)
     nonzero = np.flatnonzero(setup.system.parameters.nominal)
@@ -83,12 +102,15 @@ def structure_of(setup: Setup, criteria: Sequence[Criterion]) -> Structure:
         criteria=tuple((type(c), c.structure(setup)) for c in criteria),
         fixed_modal_frequency=setup.problem.modal_frequency_hz is not None
         and setup.system.frequency_dependent,
+        robust=robust_structure(setup),
     )
 
 
 def core_sizes(structure: Structure) -> tuple[tuple[str, int], ...]:
     """The NLP parameters every transcription has, before its own and the criteria's."""
     frame = (("frame_rotation", 9),) if structure.tracking.frame is not Frame.VEHICLE else ()
+    robust = structure.robust
+    tolerance = (("tolerance_width", len(robust)), ("robust_scale", 1)) if robust else ()
     return (
         ("nominal", len(structure.fixed)),
         ("design_lower", len(structure.design.names)),
@@ -98,6 +120,7 @@ def core_sizes(structure: Structure) -> tuple[tuple[str, int], ...]:
         ("omega2_ref", 1),
         *((("modal_frequency_hz", 1),) if structure.fixed_modal_frequency else ()),
         *frame,
+        *tolerance,
     )
 
 
@@ -116,7 +139,21 @@ def core_values(setup: Setup, structure: Structure) -> dict[str, Any]:
         values["modal_frequency_hz"] = setup.problem.modal_frequency_hz
     if structure.tracking.frame is not Frame.VEHICLE:
         values["frame_rotation"] = frame_rotation(setup.problem, structure.tracking.frame).ravel()
+    if structure.robust is not None:
+        values.update(_robust_values(setup, structure))
     return values
+
+
+def _robust_values(setup: Setup, structure: Structure) -> dict[str, np.ndarray | float]:
+    """The tolerances' half-widths and c = k sigma_u of the sigma rows."""
+    tolerances = setup_tolerances(setup)
+    assert tuple(t.index for t in tolerances.parameters) == tuple(
+        index for index, _ in structure.robust.parameters
+    )
+    return {
+        "tolerance_width": tolerances.widths,
+        "robust_scale": setup.settings.robust.k * tolerances.sigma,
+    }
 
 
 def model_parameters(structure: Structure, core: Mapping[str, ca.SX], design: ca.SX) -> ca.SX:
@@ -228,11 +265,13 @@ class Gathered:
     objective: ca.SX
     outputs: dict[str, ca.SX]
     data: list[tuple[str, ca.SX]]  # ("<criterion key>.<name>", symbol)
+    eligible: list[Block]  # the inequality blocks that take a robust form (constraints')
 
 
 def gather(structure: Structure, model: Any, blocks: Blocks) -> Gathered:
     """Asks every criterion of the structure for its terms on `model` (a SymbolicModel)."""
     objective, outputs, data_symbols = ca.SX(0), {"E": model.energy}, []
+    eligible = []
     for kind, criterion_structure in structure.criteria:
         data = Data(kind.key)
         terms = kind.symbolic(criterion_structure, model, data)
@@ -240,11 +279,13 @@ def gather(structure: Structure, model: Any, blocks: Blocks) -> Gathered:
         blocks.equalities += terms.equalities
         blocks.inequalities += terms.inequalities
         blocks.owners.update({b.name: kind.key for b in terms.inequalities})
+        if kind.section is Section.CONSTRAINT and not kind.nominal_only:
+            eligible += terms.inequalities
         if terms.objective is not None:
             objective += terms.objective
         outputs.update({f"{kind.key}_{name}": value for name, value in terms.outputs.items()})
         data_symbols += [(f"{kind.key}.{name}", symbol) for name, symbol in data.symbols.items()]
-    return Gathered(blocks, objective, outputs, data_symbols)
+    return Gathered(blocks, objective, outputs, data_symbols, eligible)
 
 
 def slices(items: Sequence[tuple[str, int]]) -> dict[str, slice]:
@@ -345,12 +386,20 @@ def numbers(
     p0 = np.zeros(template.p.numel())
     for name, value in values.items():
         p0[template.parameters[name]] = value
+    robust = template.robust
+    for name in robust.hidden if robust is not None else ():
+        lbg[template.constraints[name]], ubg[template.constraints[name]] = 0.0, np.inf
     for criterion in criteria:
         found: Numbers = criterion.numeric(setup)
         for name, value in found.data.items():
             p0[template.parameters[f"{criterion.key}.{name}"]] = value
         for name, (lower, upper) in found.bounds.items():
-            if name in template.bounded:
+            if robust is not None and name in robust.replaced:  # a robust pair of rows
+                rows = template.constraints[robust.replaced[name]]
+                size = (rows.stop - rows.start) // 2
+                lbg[rows] = np.tile(np.broadcast_to(lower, size), 2)
+                ubg[rows] = np.tile(np.broadcast_to(upper, size), 2)
+            elif name in template.bounded:
                 indices = template.bounded[name]
                 lbx[indices] = np.maximum(lbx[indices], lower)
                 ubx[indices] = np.minimum(ubx[indices], upper)

@@ -31,11 +31,12 @@ import numpy as np
 
 from ..analysis.tracked import DesignAnalysis
 from ..cache import StructureCache
-from ..criteria.base import Block, Criterion, Setup, labelled
+from ..criteria.base import Block, Criterion, Setup, SymbolicModel, labelled
 from .common import (
     TWO_PI,
     Blocks,
     Dynamic,
+    Gathered,
     Kind,
     Structure,
     Transcribed,
@@ -47,11 +48,15 @@ from .common import (
     model_of,
     model_parameters,
     numbers,
+    setup_tolerances,
     structure_of,
     symbolic_elements,
     vectors,
 )
 from .nlp import Nlp, Template
+from .robust import RobustLayout, RobustStructure, deviate, robust_terms
+
+__all__ = ["FullSpace", "setup_tolerances", "template", "transcribe"]
 
 TEMPLATES: StructureCache[Template] = StructureCache(size=64)
 
@@ -88,6 +93,10 @@ def _build(structure: Structure, function: ca.Function, dynamic: Dynamic | None 
     frequency = ca.SX.sym("f", slots)
     shapes = ca.SX.sym("psi", n, slots)
     p = model_parameters(structure, core, design)
+    deviation = None
+    if structure.robust is not None:  # the tolerances' deviations u, 0 in the NLP itself
+        deviation = ca.SX.sym("u", len(structure.robust))
+        p = deviate(p, structure.robust, core["tolerance_width"], deviation)
     system = function(p)
     mass, stiffness = system[0], system[1]
     dynamic_stiffness = None
@@ -145,11 +154,101 @@ def _build(structure: Structure, function: ca.Function, dynamic: Dynamic | None 
         Block("normalizations", ca.vertcat(*normalizations), labelled("normalization", directions)),
     ]
     gathered = gather(structure, model, blocks)
+    objective, outputs = gathered.objective, gathered.outputs
+    robust = None
+    if structure.robust is not None:
+        robust = _robust_blocks(structure, model, modal, frequency, deviation, core, gathered)
     parameters = [(name, core[name]) for name, _ in core_sizes(structure)] + gathered.data
     v = vectors(gathered.blocks, parameters)
-    outputs = gathered.outputs
+    g, layout = v.g, None
+    if robust is not None:  # the nominal NLP: every deviation at 0
+        hidden = {b.name for b in robust.hidden}
+        v = replace(v, inequalities={k: i for k, i in v.inequalities.items() if k not in hidden})
+        zero = ca.SX.zeros(deviation.numel())
+        names = list(outputs)
+        objective, g, *values = ca.substitute(
+            [objective, g, *outputs.values()], [deviation], [zero]
+        )
+        outputs = dict(zip(names, values, strict=True))
+        layout = _layout(structure.robust, robust, v.x, v.p, deviation)
     function = ca.Function("outputs", [v.x, v.p], list(outputs.values()), ["x", "p"], list(outputs))
-    return v.template(v.x, v.p, gathered.objective, v.g, function)
+    return v.template(v.x, v.p, objective, g, function, robust=layout)
+
+
+def _robust_blocks(
+    structure: Structure,
+    model: SymbolicModel,
+    modal: list[ca.SX],
+    frequency: ca.SX,
+    deviation: ca.SX,
+    core: dict,
+    gathered: Gathered,
+):
+    """The robust form of the eligible constraints (`robust.robust_terms`), put in place of
+    them in the gathered blocks; its slack rows are hidden from the reports."""
+    blocks, outputs = gathered.blocks, gathered.outputs
+    sensitivity = _frequency_derivatives(model, modal, frequency, deviation)
+    robust = robust_terms(
+        structure.robust,
+        blocks.variables,
+        blocks.equalities,
+        gathered.eligible,
+        deviation,
+        {j: sensitivity[j, :] for j in range(len(structure.tracking))},  # f comes first
+        core["robust_scale"],
+        model.variable,
+    )
+    blocks.variables += robust.variables
+    blocks.equalities += robust.equalities
+    blocks.inequalities[:] = [robust.replaced.get(b.name, b) for b in blocks.inequalities]
+    blocks.inequalities += robust.hidden
+    for name, block in robust.replaced.items():
+        blocks.owners[block.name] = blocks.owners[name]
+        eligible = next(b for b in gathered.eligible if b.name == name)
+        outputs[f"robust_{name}_value"] = eligible.expression
+        outputs[f"robust_{name}_derivative"] = robust.derivatives[name]
+    blocks.owners.update({b.name: "robust" for b in robust.hidden})
+    return robust
+
+
+def _frequency_derivatives(
+    model: SymbolicModel, modal: list[ca.SX], frequency: ca.SX, deviation: ca.SX
+) -> ca.SX:
+    """(m, k): `df_j/du = phi_j' (dK_j/du) phi_j / (8 pi^2 f_j phi_j' M phi_j - phi_j' (dK_j/df_j)
+    phi_j)`, with phi_j and f_j held (the NLP's own variables) and K_j the stiffness of mode
+    j's residual: the derivative of the eigenvalue along the residual's solutions."""
+    rows = []
+    for j in range(frequency.numel()):
+        phi = model.shapes[:, j]
+        energy = ca.dot(phi, modal[j] @ phi)
+        modal_mass = ca.dot(phi, model.mass @ phi)
+        slope = 2 * TWO_PI**2 * frequency[j] * modal_mass - ca.jacobian(energy, frequency[j])
+        rows.append(ca.jacobian(energy, deviation) / slope)
+    return ca.vertcat(*rows)
+
+
+def _layout(
+    structure: RobustStructure, robust, x: ca.SX, p: ca.SX, deviation: ca.SX
+) -> RobustLayout:
+    zero = ca.SX.zeros(deviation.numel())
+    parts = [part for _, jacobian, right in robust.groups for part in (jacobian, right)]
+    derivatives = list(robust.derivatives.values())
+    parts, derivatives = (
+        ca.substitute(items, [deviation], [zero]) if items else [] for items in (parts, derivatives)
+    )
+    return RobustLayout(
+        method=structure.method,
+        replaced={name: block.name for name, block in robust.replaced.items()},
+        hidden=tuple(b.name for b in robust.hidden),
+        groups=tuple(name for name, _, _ in robust.groups),
+        slacks={
+            name: f"{name}_slack"
+            for name in robust.replaced
+            if any(b.name == f"{name}_slack" for b in robust.variables)
+        },
+        start=ca.Function("robust_start", [x, p], parts),
+        derivatives=ca.Function("robust_derivatives", [x, p], derivatives),
+    )
 
 
 @dataclass(frozen=True)
@@ -190,6 +289,8 @@ class FullSpace(Transcribed):
         x[blocks["frequencies"]] = analysis.modal.frequencies_hz[analysis.slot_indices]
         shapes = analysis.modal.shapes[:, analysis.slot_indices] / self.setup.dof_scale[:, None]
         x[blocks["shapes"]] = shapes.T.ravel()
+        if self.template.robust is not None:
+            x = self.template.robust.fill(x, self.nlp.p0, blocks)
         return x
 
 

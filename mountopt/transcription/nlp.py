@@ -12,10 +12,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
+
+if TYPE_CHECKING:
+    from .robust import RobustLayout
 
 
 @dataclass(frozen=True)
@@ -48,6 +51,7 @@ class Template:
     # Functions (none: the solver differentiates f and g itself, as it does SX)
     solver_options: Callable[[str, dict], dict[str, Any]] | None = None
     begin: Callable[[np.ndarray], None] | None = None  # called with p0 before each solve
+    robust: RobustLayout | None = None  # where the constraints take their robust form
 
     @property
     def size(self) -> tuple[int, int]:

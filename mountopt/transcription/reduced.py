@@ -42,8 +42,8 @@ criteria's terms and one element. The NLP has no explicit algebra for the eigenp
 What it takes (`unsupported` names the rest, and `optimize.prepare` then falls back to the full
 transcription, or refuses an explicit choice of this one): constant-stiffness elements, a design
 of the positions, stiffnesses and loss factors of mounts without an attachment, the
-powertrain's modes alone, rates in the vehicle frame, and no criterion with NLP variables of its
-own but body_response.
+powertrain's modes alone, rates in the vehicle frame, no criterion with NLP variables of its
+own but body_response, and the nominal constraints (no `optimization.robust`).
 """
 
 from __future__ import annotations
@@ -80,6 +80,7 @@ from .common import (
     model_of,
     model_parameters,
     numbers,
+    robust_structure,
     structure_of,
     symbolic_elements,
     vectors,
@@ -252,6 +253,11 @@ def unsupported(setup: Setup, criteria: Sequence[Criterion]) -> list[str]:
         reasons.append(
             f"optimization.frame: {setup.tracking.frame.value}: it measures the decoupling "
             "rates in the vehicle frame alone"
+        )
+    if robust_structure(setup) is not None:
+        reasons.append(
+            "optimization.robust: the constraints' robust form against the tolerances; it "
+            "builds the nominal ones alone"
         )
     return reasons
 
