@@ -111,7 +111,8 @@ optimization:
     decoupling: {weight: 1.0}    # F1 = 6 - sum of the six decoupling rates (Eq. 41)
     # F2 (Eq. 42): the car body's CG displacement amplitude under `excitation`; see README.
     body_response: {weight: 0.0, excitation: idle, body: body}
-  solver: {name: ipopt, options: {}}   # options pass through to CasADi's nlpsol
+  # name: sqp and transcription: reduced unless given; options pass through to nlpsol
+  solver: {options: {}}
 
 excitations:
   # ASSUMED, not from the paper (it gives no magnitudes): at the 750 rpm idle of a four-cylinder
