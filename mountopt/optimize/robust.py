@@ -16,9 +16,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..parallel import Executor
-from ..problem import Problem, RobustMethod, SearchSettings
+from ..problem import Problem, RobustMethod, RobustSettings, SearchSettings
 from ..solvers import Status
-from ..studies.robustness import LinearModel, Rates, robustness
+from ..studies.robustness import LinearModel, Rates, Robustness, robustness
 from .local import Prepared, Solution
 from .multistart import Progress, explore
 
@@ -101,6 +101,28 @@ def nominal_problem(problem: Problem) -> Problem:
     return replace(problem, optimization=replace(problem.optimization, robust=None))
 
 
+def _checked(
+    problem: Problem,
+    prepared: Prepared,
+    optimum: Solution,
+    robust: RobustSettings,
+    executor: Executor | None,
+    linear: bool = False,
+) -> Robustness | None:
+    """The Monte Carlo of a verified optimum (None without one, or without samples);
+    `linear` adds the first-order model's prediction."""
+    if not robust.samples or optimum.status is not Status.OPTIMAL:
+        return None
+    return robustness(
+        problem,
+        samples=robust.samples,
+        seed=robust.seed,
+        executor=executor,
+        linear=linear_model(prepared, optimum.x) if linear else None,
+        parameters=_parameters(prepared, optimum),
+    )
+
+
 def robust_search(
     problem: Problem,
     settings: SearchSettings | None = None,
@@ -115,29 +137,12 @@ def robust_search(
     nominal = explore(nominal_problem(problem), settings, solver, executor=executor).solution
     solution = found.solution
     samples, seed = robust.samples, robust.seed
-    robust_rates = nominal_rates = None
-    described, count = "", 0
-    if samples and solution.status is Status.OPTIMAL:
-        study = robustness(
-            problem,
-            samples=samples,
-            seed=seed,
-            executor=executor,
-            linear=linear_model(found.prepared, solution.x),
-            parameters=_parameters(found.prepared, solution),
-        )
-        robust_rates = study.monte_carlo
-        described, count = study.tolerances.describe(), len(study.tolerances)
-    if samples and nominal.status is Status.OPTIMAL:
-        study = robustness(
-            problem,
-            samples=samples,
-            seed=seed,
-            executor=executor,
-            parameters=_parameters(found.prepared, nominal),
-        )
-        nominal_rates = study.monte_carlo
-        described, count = study.tolerances.describe(), len(study.tolerances)
+    robust_study = _checked(problem, found.prepared, solution, robust, executor, linear=True)
+    nominal_study = _checked(problem, found.prepared, nominal, robust, executor)
+    robust_rates = robust_study.monte_carlo if robust_study else None
+    nominal_rates = nominal_study.monte_carlo if nominal_study else None
+    either = robust_study or nominal_study
+    described, count = (either.tolerances.describe(), len(either.tolerances)) if either else ("", 0)
     check = RobustnessCheck(
         method=robust.method,
         k=robust.k,
