@@ -64,12 +64,21 @@ def test_batch_check_equals_check_at_every_design(batch_and_scalars, kind):
 
 
 def test_random_wide_designs_both_meet_and_violate_the_constraints(batch_and_scalars):
-    """The comparison above means something only if both outcomes occur."""
-    prepared, batch, _ = batch_and_scalars
-    separation = prepared.settings.criterion(Separation).batch_check(batch, prepared.setup)
-    band = prepared.settings.criterion(Band).batch_check(batch, prepared.setup)
+    """The comparison above means something only if both outcomes occur: for the file's
+    band and separation, or else for a separation raised to the designs' median gap."""
+    prepared, batch, scalars = batch_and_scalars
+    setup = prepared.setup
+    criterion = prepared.settings.criterion(Separation)
+    separation = criterion.batch_check(batch, setup)
+    band = prepared.settings.criterion(Band).batch_check(batch, setup)
     holds = separation.holds() & band.holds()
-    assert 0 < holds.sum() < len(batch) or 0 < separation.holds().sum() < len(batch)
+    if 0 < holds.sum() < len(batch):
+        return
+    stricter = replace(criterion, min_hz=criterion.min_hz + float(np.median(separation.value)))
+    checked = stricter.batch_check(batch, setup)
+    assert 0 < checked.holds().sum() < len(batch)
+    expected = [stricter.check(a, setup).violation <= 1e-6 for a in scalars]
+    assert np.array_equal(checked.holds(1e-6), expected)
 
 
 def test_the_body_response_has_no_batch_form(oem):

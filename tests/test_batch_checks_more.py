@@ -88,3 +88,25 @@ def test_a_batch_with_positions_toleranced_gives_the_scalar_statics(checked):
         np.testing.assert_allclose(
             batch.statics.static_stiffness[s], system.matrices(p).static_stiffness, rtol=1e-12
         )
+
+
+def test_separation_is_judged_by_the_frequencies_whichever_mode_is_which(checked):
+    """Without `mode_order` the separation of a design is its two closest tracked modes'
+    gap less the minimum (brute force over every pair), whatever the labels, so a design
+    whose frequency order differs from the start's is not charged for the relabelling."""
+    from mountopt.criteria import Separation
+
+    prepared, batch, scalars = checked
+    criterion = prepared.settings.criterion(Separation)
+    result = criterion.batch_check(batch, prepared.setup)
+    frequencies = batch.frequencies_hz
+    gaps = np.abs(frequencies[:, :, None] - frequencies[:, None, :])
+    gaps[:, np.arange(gaps.shape[1]), np.arange(gaps.shape[1])] = np.inf
+    closest = gaps.reshape(len(batch), -1).min(axis=1)
+    np.testing.assert_allclose(result.value, closest - criterion.min_hz, atol=1e-12)
+    np.testing.assert_allclose(
+        [criterion.check(a, prepared.setup).value for a in scalars], result.value, atol=1e-12
+    )
+    start = np.array(prepared.setup.start_order)
+    reordered = [not np.array_equal(np.argsort(f, kind="stable"), start) for f in frequencies]
+    assert any(reordered), "no design in another order: the test would prove nothing"

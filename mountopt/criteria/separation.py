@@ -3,10 +3,11 @@
     f_b - f_a >= s   for each pair (a, b) of neighbours in a fixed order
 
 The order is the modes' frequency order at the start of the solve, or `mode_order` where the
-file fixes one. The order is data, not structure: row k of the NLP's separation block is
-`P_k f >= s`, with the pair matrix P (row k: -1 at the k-th pair's lower mode, +1 at its
-upper one) an NLP parameter. So one NLP, and one solver, serve every order, and a search
-that starts in many orders builds its solver once. In the file:
+file fixes one. A design is checked in its own frequency order (or `mode_order`), which the
+NLP's rows keep wherever they hold. The order is data, not structure: row k of the NLP's
+separation block is `P_k f >= s`, with the pair matrix P (row k: -1 at the k-th pair's lower
+mode, +1 at its upper one) an NLP parameter. So one NLP, and one solver, serve every order,
+and a search that starts in many orders builds its solver once. In the file:
 `constraints.min_separation_hz: 1.0` (default 1.0; `null` for none) and, optionally,
 `constraints.mode_order: [x, rx, z, y, rz, ry]`.
 """
@@ -91,22 +92,23 @@ class Separation(Criterion):
         )
 
     def batch_check(self, batch, setup: Setup) -> BatchCheck:
-        pairs = self.pairs(setup)
-        if not pairs:  # as `check`: no quantity, nothing violated
+        frequencies = batch.frequencies_hz
+        if len(setup.start_order) < 2:  # as `check`: no quantity, nothing violated
             empty = np.full(len(batch), np.nan)
             return BatchCheck(self.key, self.section, empty, np.zeros(len(batch)))
-        lower, upper = (list(side) for side in zip(*pairs, strict=True))
-        frequencies = batch.frequencies_hz
-        return BatchCheck.of_margins(
-            self, frequencies[:, upper] - frequencies[:, lower] - self.min_hz
-        )
+        if setup.settings.mode_order:
+            lower, upper = (list(side) for side in zip(*self.pairs(setup), strict=True))
+            gaps = frequencies[:, upper] - frequencies[:, lower]
+        else:
+            gaps = np.diff(np.sort(frequencies, axis=1), axis=1)
+        return BatchCheck.of_margins(self, gaps - self.min_hz)
 
     def check(self, analysis, setup: Setup) -> Check:
-        pairs = self.pairs(setup)
         frequencies = analysis.frequencies_hz
         label = f"separation >= {self.min_hz:g} Hz"
-        if not pairs:
+        if len(setup.start_order) < 2:
             return Check(self.key, self.section, label, None, "Hz")
+        pairs = self.checked_pairs(setup, frequencies)
         margins = [frequencies[b] - frequencies[a] - self.min_hz for a, b in pairs]
         worst = int(np.argmin(margins))
         a, b = pairs[worst]
@@ -121,3 +123,13 @@ class Separation(Criterion):
             detail=f"closest pair: {directions[a]} - {directions[b]}, "
             f"{frequencies[b] - frequencies[a]:.4f} Hz apart",
         )
+
+    def checked_pairs(self, setup: Setup, frequencies: np.ndarray) -> tuple[tuple[int, int], ...]:
+        """The pairs a design is checked on: the file's `mode_order`, else the design's own
+        frequency order. Without a fixed order the requirement is that neighbours lie `s`
+        apart whichever mode is which, so a design whose labels swap (a part as built, a
+        sample of the tolerances) is judged by its frequencies alone. At a feasible point
+        of the NLP the two agree: its rows keep the start order."""
+        if setup.settings.mode_order:
+            return self.pairs(setup)
+        return tuple(pairwise(int(j) for j in np.argsort(frequencies, kind="stable")))
