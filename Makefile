@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install solve test lint export bench reproduce clean
+.PHONY: install solve test test-all lint export bench reproduce clean
 
 install: $(STAMP)
 
@@ -18,6 +18,9 @@ solve: install
 	$(BIN)/mountopt solve problems/oem.yaml
 
 test: install
+	$(BIN)/python -m pytest -q -n 2 -m "not slow"
+
+test-all: install
 	$(BIN)/python -m pytest -q -n 2
 
 # Every table and figure of the paper's studies, and the optimization, into results/oem/;

@@ -54,6 +54,7 @@ def quick_run(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_the_quick_benchmark_writes_json_with_every_section(quick_run):
     document = json.loads((quick_run / "bench.json").read_text())
     assert document["mode"] == "quick"
@@ -87,6 +88,7 @@ def test_the_quick_benchmark_writes_json_with_every_section(quick_run):
     assert all(isinstance(t["met"], bool) for t in document["targets"])
 
 
+@pytest.mark.slow
 def test_the_quick_benchmark_writes_a_readable_table(quick_run):
     text = (quick_run / "bench.md").read_text()
     for heading in SECTIONS:

@@ -422,6 +422,7 @@ def compiled(folder, tmp_path_factory):
     return library, program
 
 
+@pytest.mark.slow
 def test_compiled_functions_match_the_in_memory_ones(compiled, nlp):
     library, _ = compiled
     references = {f.name(): f for f in export.derivative_functions(nlp, STEM)}
@@ -443,6 +444,7 @@ def test_compiled_functions_match_the_in_memory_ones(compiled, nlp):
             )
 
 
+@pytest.mark.slow
 def test_data_header_holds_the_bounds_and_the_initial_point(compiled, nlp):
     _, program = compiled
     result = subprocess.run([str(program)], capture_output=True, text=True, timeout=30, check=True)

@@ -18,6 +18,7 @@ import re
 from collections import Counter
 from pathlib import Path
 
+import pytest
 import yaml
 from hardening import assert_clean, invoke, oem_text
 
@@ -125,9 +126,10 @@ def _nothing_written(folder: Path, scratch: Path) -> bool:
     return not folder.exists() and not any(STAGE_MARK in p.name for p in scratch.rglob("*"))
 
 
-def test_every_mutation_of_oem_is_handled_cleanly(tmp_path):
+@pytest.mark.parametrize("count", [MUTATIONS // 4, pytest.param(MUTATIONS, marks=pytest.mark.slow)])
+def test_every_mutation_of_oem_is_handled_cleanly(tmp_path, count):
     codes: dict[str, Counter] = {command: Counter() for command in ("check", "modes", "solve")}
-    for index, text in enumerate(mutations(MUTATIONS, SEED)):
+    for index, text in enumerate(mutations(count, SEED)):
         scratch = tmp_path / str(index)
         scratch.mkdir()
         path = scratch / "mutated.yaml"
@@ -146,8 +148,9 @@ def test_every_mutation_of_oem_is_handled_cleanly(tmp_path):
                 assert _nothing_written(out, scratch), (command, index, run.stderr)
             if command == "modes":
                 assert run.exit_code != 0 or check.exit_code == 0 or "--variant" in run.stderr
-    assert sum(codes["check"].values()) == MUTATIONS
+    assert sum(codes["check"].values()) == count
+    share = count / MUTATIONS  # the thresholds below are for the full run
     for command in ("check", "modes"):  # the mutations reach both sides of validation
-        assert codes[command][0] >= 20 and codes[command][2] >= 100, codes
-    assert codes["solve"][0] >= 15 and codes["solve"][2] >= 100, codes
+        assert codes[command][0] >= 20 * share and codes[command][2] >= 100 * share, codes
+    assert codes["solve"][0] >= 15 * share and codes["solve"][2] >= 100 * share, codes
     print({command: dict(counter) for command, counter in codes.items()})
