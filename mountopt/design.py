@@ -101,6 +101,11 @@ class DesignSpace:
         return self.upper - self.lower
 
     @property
+    def written(self) -> frozenset[int]:
+        """Every parameter index a design sets (an inclination: its rotation's entries)."""
+        return frozenset(self.layout.written)
+
+    @property
     def indices(self) -> np.ndarray:
         """The parameter index of each scalar, for a design of parameters alone (no angles)."""
         if self.layout.rotations:

@@ -99,6 +99,26 @@ def local_workers(scheduler: str) -> int | None:
     return int(text)
 
 
+def checked_address(scheduler: str) -> str:
+    """A scheduler's address as dask reads it (`tcp://host:8786`, `host:8786`, ...), or an
+    InputError that says what is wrong, before anything starts."""
+    _distributed()
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:
+        scheme, location = parse_address(scheduler)
+        if scheme != "inproc":
+            parse_host_port(location)
+    except ValueError as error:
+        raise InputError(
+            [
+                f"scheduler: expected local:N or a scheduler's address such as "
+                f"tcp://host:8786, got {scheduler!r} ({error})"
+            ]
+        ) from None
+    return scheduler
+
+
 @contextmanager
 def scheduler_address(scheduler: str | None) -> Iterator[str | None]:
     """The address of the scheduler to use: None (in this process), the one given, or that of
@@ -109,7 +129,7 @@ def scheduler_address(scheduler: str | None) -> Iterator[str | None]:
         return
     workers = local_workers(scheduler)
     if workers is None:
-        yield scheduler
+        yield checked_address(scheduler)
         return
     distributed = _distributed()
     with distributed.LocalCluster(

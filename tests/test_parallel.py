@@ -15,7 +15,7 @@ from test_robustness import single_dof
 from mountopt import optimize
 from mountopt.errors import InputError
 from mountopt.optimize.multistart import screen
-from mountopt.parallel import DaskExecutor, InProcess, executor, local_workers
+from mountopt.parallel import DaskExecutor, InProcess, checked_address, executor, local_workers
 from mountopt.problem import Tolerances
 from mountopt.schema import load_problem, problem_from_document
 from mountopt.studies.robustness import robustness
@@ -130,6 +130,20 @@ def test_in_process_is_the_default_and_names_are_checked():
     for bad in ("local:0", "local:x"):
         with pytest.raises(InputError, match="scheduler: expected local:N"):
             local_workers(bad)
+    for bad in ("garbage", "tcp://host", "host:port"):  # before any cluster starts
+        with pytest.raises(InputError, match="scheduler: expected local:N or a scheduler's"):
+            checked_address(bad)
+    assert checked_address("tcp://host:8786") == "tcp://host:8786"
+
+
+def test_a_bad_address_exits_2_naming_the_flag(tmp_path):
+    path = tmp_path / "one.yaml"
+    path.write_text(yaml.safe_dump(single_dof((4.9, 5.2))))
+    for command in ("robustness", "solve"):
+        done = run_cli(command, path, "--scheduler", "garbage", "--out", tmp_path / command)
+        assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+        assert "--scheduler: expected local:N" in done.stderr
+        assert not (tmp_path / command).exists()
 
 
 def test_the_command_on_local_worker_processes_prints_the_same_json(tmp_path):

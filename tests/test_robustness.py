@@ -196,3 +196,78 @@ def test_the_command_names_the_field_of_bad_input(tmp_path):
     path.write_text(yaml.safe_dump({**single_dof((4.9, 5.2)), "tolerances": None}))
     run = run_cli("robustness", path, "--out", tmp_path)
     assert run.returncode == 2 and "tolerances: the file gives no" in run.stderr
+
+
+def _vehicle13(path) -> dict:
+    document = yaml.safe_load(path.read_text())
+    document["tolerances"] = {"stiffness_percent": 10}
+    return document
+
+
+def test_a_design_with_a_designed_inclination_is_studied_at_its_own_rotation():
+    """vehicle13 designs mount m2's inclination: `--design` must carry the optimized
+    rotation, not the file's. The study of the file at the optimized design equals the study
+    of the optimized file itself (same seed), and differs from the initial design's."""
+    initial = problem_from_document(_vehicle13(ROOT / "problems" / "vehicle13.yaml"))
+    optimized_document = _vehicle13(ROOT / "results" / "vehicle13" / "optimized.yaml")
+    optimized = problem_from_document(optimized_document)
+    angle = optimized_document["mounts"][1]["orientation"]["euler_deg"]
+    assert (
+        angle
+        != yaml.safe_load((ROOT / "problems" / "vehicle13.yaml").read_text())["mounts"][1][
+            "orientation"
+        ]["euler_deg"]
+    ), "the optimum keeps the initial angle: the test proves nothing"
+    at_design = robustness(initial, optimized, samples=500, seed=4)
+    itself = robustness(optimized, samples=500, seed=4)
+    before = robustness(initial, samples=500, seed=4)
+    margins = [c.nominal_margin for c in at_design.monte_carlo.criteria]
+    assert margins == [c.nominal_margin for c in itself.monte_carlo.criteria]
+    assert margins != [c.nominal_margin for c in before.monte_carlo.criteria]
+    assert np.array_equal(at_design.frequencies_hz, itself.frequencies_hz)
+
+
+def test_the_robust_nlp_of_a_problem_that_tracks_other_bodies_modes_builds():
+    """clear_of tracks the wheels' modes beside the powertrain's: their sensitivities come
+    from their residuals (no explicit eigenvalue derivative), and the NLP builds."""
+    from mountopt.optimize import prepare
+
+    document = _vehicle13(ROOT / "problems" / "vehicle13.yaml")
+    document["optimization"]["robust"] = {"method": "worst_case", "samples": 0}
+    prepared = prepare(problem_from_document(document))
+    replaced = prepared.transcription.nlp.template.robust.replaced
+    assert "clear_of" in replaced and "band" in replaced, sorted(replaced)
+
+
+@pytest.mark.parametrize(
+    ("tolerances", "robust", "message"),
+    [
+        ({"position_mm": 1e6}, None, "tolerances.position_mm: must be below 100, got 1000000"),
+        ({"stiffness_percent": 100}, None, "tolerances.stiffness_percent: must be below 100"),
+        (
+            {"stiffness_percent": {"spring": [10, 10, 100]}},
+            None,
+            "tolerances.stiffness_percent.spring: must be below 100",
+        ),
+        (
+            {"stiffness_percent": 10},
+            {"samples": 20_000_000},
+            "optimization.robust.samples: at most 10,000,000 (see the README, Limits)",
+        ),
+    ],
+)
+def test_tolerances_and_sizes_beyond_their_limits_are_refused(tolerances, robust, message):
+    document = single_dof((4.9, 5.2), extra={"tolerances": tolerances})
+    if robust is not None:
+        document["optimization"]["robust"] = robust
+    with pytest.raises(InputError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        problem_from_document(document)
+
+
+def test_a_wide_tolerance_warns_and_still_runs():
+    document = single_dof((4.9, 5.2), extra={"tolerances": {"stiffness_percent": 40}})
+    problem = problem_from_document(document)
+    assert any(
+        "tolerances.stiffness_percent: +-40% is unusually wide" in w for w in problem.warnings
+    )
+    assert robustness(problem, samples=100).monte_carlo.samples == 100

@@ -103,7 +103,7 @@ def _rate_rows(rates: Rates) -> list[list[str]]:
             f"{optional(c.nominal_margin, '.4g')} {c.unit}".rstrip(),
             _percent(c.pass_rate),
             f"{c.worst.margin:.4g} {c.unit}".rstrip(),
-            str(c.worst.index + 1),
+            str(c.worst.index),
         ]
         for c in rates.criteria
     ]
@@ -149,14 +149,18 @@ def format_robustness(result: Robustness) -> str:
         lines.append(text_table([*header[:-1], "worst corner"], _rate_rows(corners)))
     for key, reason in result.left_out:
         lines.append(f"left out: {key}: {reason}")
-    chosen = monte if monte is not None else result.corners
-    worst = chosen.worst if chosen is not None else None
-    if worst is not None:
-        label = next(c.label for c in chosen.criteria if c.key == worst.criterion)
+    for name, rates in (("sample", monte), ("corner", result.corners)):
+        if rates is None or rates.worst is None:
+            continue
+        worst = rates.worst
+        label = next(c.label for c in rates.criteria if c.key == worst.criterion)
+        which = (
+            "the constraint that fails most often" if rates.pass_rate < 1 else "every one passes"
+        )
         lines += [
             "",
-            f"worst case of the constraint that fails most often ({label}): sample "
-            f"{worst.index + 1}, margin {worst.margin:.4g}",
+            f"worst {name} of {label} ({which}): {name} {worst.index} (counted from 0, as in "
+            f"the JSON), margin {worst.margin:.4g}",
             "  " + _deviations(worst, tolerances),
         ]
     spread = [

@@ -281,6 +281,9 @@ def _limits(parsed: ProblemIn, mounts: list[Mount]) -> tuple[Limits, Problems]:
 
 
 MAX_STIFFNESS_PERCENT = 100.0  # a tolerance of 100 % would let a stiffness reach 0
+MAX_POSITION_MM = 100.0  # beyond, a mount's place is a design choice, not a tolerance
+WIDE_STIFFNESS_PERCENT = 30.0  # rubber parts ship with +-10-15 %; above this, a warning
+WIDE_POSITION_MM = 10.0
 
 
 def _per_mount(
@@ -295,12 +298,38 @@ def _per_mount(
             errors.append(((*where, key), message))
         values = (value,) if isinstance(value, float) else value
         if limit is not None and any(v >= limit for v in values):
-            errors.append(((*where, key), f"must be below {limit:g}, got {value}"))
+            errors.append(
+                (_per_mount_path(where, key, given), f"must be below {limit:g}, got {value}")
+            )
     default = given.get(DEFAULT_LIMIT, 0.0)
     chosen = [given.get(name, default) for name in names]
     return tuple(
         tuple(v * scale for v in ((c,) * 3 if isinstance(c, float) else c)) for c in chosen
     ), errors
+
+
+def _per_mount_path(where: tuple, key: str, given: dict) -> tuple:
+    """The field as written: one number for every mount is the field itself."""
+    return where if key == DEFAULT_LIMIT and len(given) == 1 else (*where, key)
+
+
+def _tolerance_warnings(parsed: ProblemIn) -> list[str]:
+    """Tolerances legal but wider than parts ship with."""
+    spec = parsed.tolerances
+    if spec is None:
+        return []
+    fields = (
+        ("stiffness_percent", spec.stiffness_percent, WIDE_STIFFNESS_PERCENT, "%"),
+        ("position_mm", spec.position_mm or {}, WIDE_POSITION_MM, " mm"),
+    )
+    return [
+        f"{'.'.join(_per_mount_path(('tolerances', name), key, given))}: +-{max(values):g}"
+        f"{unit} is unusually wide for a part as built (rubber mounts ship with about "
+        f"+-10-15 % stiffness and a mm or so of position); it is used as given"
+        for name, given, wide, unit in fields
+        for key, value in given.items()
+        if max(values := (value,) if isinstance(value, float) else value) > wide
+    ]
 
 
 def _tolerances(parsed: ProblemIn, mounts: list[Mount]) -> tuple[Tolerances | None, Problems]:
@@ -316,7 +345,7 @@ def _tolerances(parsed: ProblemIn, mounts: list[Mount]) -> tuple[Tolerances | No
         MAX_STIFFNESS_PERCENT,
     )
     position, position_errors = _per_mount(
-        spec.position_mm or {}, names, ("tolerances", "position_mm"), MM
+        spec.position_mm or {}, names, ("tolerances", "position_mm"), MM, MAX_POSITION_MM
     )
     errors += position_errors
     if not errors and not any(any(t) for t in (*stiffness, *position)):
@@ -744,7 +773,7 @@ def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | Non
     if messages:
         raise InputError(messages)
     mount_indices = [i for i, entry in enumerate(parsed.mounts) if isinstance(entry, MountIn)]
-    warnings = inertia_warnings + _static_warnings(parsed)
+    warnings = inertia_warnings + _static_warnings(parsed) + _tolerance_warnings(parsed)
     warnings += _infeasibility_warnings(optimization, variants, _powertrain(parsed, bodies))
     warnings += [
         f"mounts[{i}].loss_factor: {m.loss_factor:g} is unusually high for rubber (0.05-0.3)"

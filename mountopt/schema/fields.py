@@ -138,6 +138,14 @@ Points2 = Annotated[tuple[tuple[float, float, float], ...], rows(2, 3, "points",
 Sequence = Annotated[str, BeforeValidator(sequence)]
 Count = Annotated[int, BeforeValidator(whole_number), Field(ge=0)]
 PositiveCount = Annotated[int, BeforeValidator(whole_number), Field(ge=1)]
+Seed = Annotated[int, BeforeValidator(whole_number), Field(ge=0, le=limits.MAX_SEED)]
+
+
+def count(lower: int, upper: int) -> Any:
+    """A whole number from `lower` to `upper` (a size that bounds time and memory)."""
+    return Annotated[int, BeforeValidator(whole_number), Field(ge=lower, le=upper)]
+
+
 Direction = Literal["x", "y", "z", "rx", "ry", "rz"]
 NumberOrVector = Annotated[float, BeforeValidator(finite_number)] | list[Number]
 

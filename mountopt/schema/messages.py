@@ -61,6 +61,8 @@ def _message(error: dict) -> str:
         return f"expected {error['ctx']['expected']}, got {shown(value)}"
     if kind == "too_short":
         return "must not be empty"
+    if kind == "less_than_equal" and isinstance(error["ctx"]["le"], int):  # a size limit
+        return f"at most {error['ctx']['le']:,} (see the README, Limits), got {shown(value)}"
     return message.removeprefix("Value error, ")
 
 

@@ -28,16 +28,17 @@ from .fields import (
     Point3,
     Points2,
     Positive3,
-    PositiveCount,
     PositiveNumber,
     ProductOfInertia,
     RotationalStiffness3,
+    Seed,
     Sequence,
     Stiffness2,
     Stiffness3,
     StrictModel,
     Title,
     Vector3,
+    count,
     in_domain,
     name,
     vector,
@@ -203,11 +204,11 @@ _SEARCH = SearchSettings()
 class SearchIn(StrictModel):
     """The global search of `solve` (see `problem.SearchSettings`); the defaults are its."""
 
-    screen: Count = _SEARCH.screen
-    starts: PositiveCount = _SEARCH.starts
+    screen: count(0, limits.MAX_SCREEN) = _SEARCH.screen  # type: ignore[valid-type]
+    starts: count(1, limits.MAX_STARTS) = _SEARCH.starts  # type: ignore[valid-type]
     hits: Count = _SEARCH.hits
     tolerance: PositiveNumber = _SEARCH.tolerance
-    seed: Count = _SEARCH.seed
+    seed: Seed = _SEARCH.seed
     time_s: PositiveNumber = _SEARCH.time_s
 
 
@@ -217,8 +218,8 @@ class RobustIn(StrictModel):
 
     method: Literal["worst_case", "sigma"] = "worst_case"
     k: PositiveNumber | None = None  # sigma only; default 3
-    samples: Count = 10_000  # the Monte Carlo check of the optimum; 0: none
-    seed: Count = 0
+    samples: count(0, limits.MAX_MONTE_CARLO_SAMPLES) = 10_000  # type: ignore[valid-type]
+    seed: Seed = 0
 
 
 class OptimizationIn(StrictModel):

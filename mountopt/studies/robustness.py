@@ -260,13 +260,15 @@ def design_vector(problem: Problem, design: Problem | None) -> tuple[np.ndarray,
     if design is None:
         return p, "the file's initial design"
     theirs = problem_parameters(design)
+    ours = setup.system.parameters.names
     names = set(theirs.names)
-    missing = [n for n in setup.space.names if n not in names]
+    written = sorted(setup.space.written)
+    missing = [ours[i] for i in written if ours[i] not in names]
     if missing:
         mounts = sorted({n.split(".")[1] for n in missing})
         raise InputError([f"design: the design file has no mount {', '.join(mounts)}"])
-    for name, index in zip(setup.space.names, setup.space.indices, strict=True):
-        p[index] = theirs.nominal[theirs.index(name)]
+    for index in written:  # an inclination's rotation entries too
+        p[index] = theirs.nominal[theirs.index(ours[index])]
     return p, f"the design variables of {design.source or 'the design file'}"
 
 
@@ -310,8 +312,7 @@ def robustness(
     else:
         vector, source = np.asarray(parameters, float), "the given design"
     setup = study_setup(problem, vector)
-    designed = frozenset(int(i) for i in setup.space.indices)
-    tolerances = tolerance_set(setup.system, problem.tolerances, designed)
+    tolerances = tolerance_set(setup.system, problem.tolerances, setup.space.written)
     if not len(tolerances):
         raise InputError(["tolerances: no toleranced element carries load in this variant"])
     study = Study(problem, vector, tolerances, seed, linear)

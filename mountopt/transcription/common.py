@@ -77,8 +77,7 @@ def in_registry_order(criteria: Sequence[Criterion]) -> tuple[Criterion, ...]:
 
 def setup_tolerances(setup: Setup) -> ToleranceSet:
     """The toleranced parameters of a setup's problem and variant."""
-    designed = frozenset(int(i) for i in setup.space.indices)
-    return tolerance_set(setup.system, setup.problem.tolerances, designed)
+    return tolerance_set(setup.system, setup.problem.tolerances, setup.space.written)
 
 
 def robust_structure(setup: Setup) -> RobustStructure | None:

@@ -218,8 +218,8 @@ def _frequency_derivatives(
     phi_j)`, with phi_j and f_j held (the NLP's own variables) and K_j the stiffness of mode
     j's residual: the derivative of the eigenvalue along the residual's solutions."""
     rows = []
-    for j in range(frequency.numel()):
-        phi = model.shapes[:, j]
+    for j in range(model.shapes.size2()):  # the powertrain's; other tracked modes (clear_of)
+        phi = model.shapes[:, j]  # are held by their residuals, as any other state
         energy = ca.dot(phi, modal[j] @ phi)
         modal_mass = ca.dot(phi, model.mass @ phi)
         slope = 2 * TWO_PI**2 * frequency[j] * modal_mass - ca.jacobian(energy, frequency[j])
