@@ -250,6 +250,16 @@ def test_the_robust_nlp_of_a_problem_that_tracks_other_bodies_modes_builds():
             "tolerances.stiffness_percent.spring: must be below 100",
         ),
         (
+            {"stiffness_percent": {"spring": [10, -1, 10]}},
+            None,
+            "tolerances.stiffness_percent.spring: a tolerance must be at least 0",
+        ),
+        (
+            {"stiffness_percent": {"spring": [10, 10]}},
+            None,
+            "tolerances.stiffness_percent.spring: expected a number or 3 numbers",
+        ),
+        (
             {"stiffness_percent": 10},
             {"samples": 20_000_000},
             "optimization.robust.samples: at most 10,000,000 (see the README, Limits)",

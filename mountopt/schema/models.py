@@ -39,6 +39,7 @@ from .fields import (
     Title,
     Vector3,
     count,
+    finite_number,
     in_domain,
     name,
     vector,
@@ -384,7 +385,22 @@ def _per_mount_form(value: Any) -> Any:
     )
 
 
-PerMount = Annotated[dict[Name, NonNegativeNumber | Stiffness3], BeforeValidator(_per_mount_form)]
+def _per_axis(value: Any) -> float | tuple[float, float, float]:
+    """One tolerance: a number for every axis, or three for u, v, w; none below 0."""
+    if isinstance(value, list | tuple):
+        if len(value) != 3:
+            raise ValueError(f"expected a number or 3 numbers [u, v, w], got {len(value)}")
+        numbers = tuple(finite_number(v) for v in value)
+    else:
+        numbers = (finite_number(value),)
+    if any(n < 0 for n in numbers):
+        raise ValueError(f"a tolerance must be at least 0, got {value}")
+    return numbers[0] if len(numbers) == 1 else numbers  # type: ignore[return-value]
+
+
+PerMount = Annotated[
+    dict[Name, Annotated[Any, BeforeValidator(_per_axis)]], BeforeValidator(_per_mount_form)
+]
 
 
 class TolerancesIn(StrictModel):
