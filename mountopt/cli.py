@@ -850,10 +850,11 @@ def static_command(
         if not cases:
             known = ", ".join(c.name for c in loaded.load_cases)
             raise InputError([f"--case: unknown load case '{case_name}' (known: {known})"])
-    system = build_system(loaded, variant)
-    _warn(held_loads(system, cases))
-    result = analyse_static(system, cases=cases)
-    written = output.write_static(result, _out(out, problem))
+    with _results(_out(out, problem)) as results:  # --out is checked before any work
+        system = build_system(loaded, variant)
+        _warn(held_loads(system, cases))
+        result = analyse_static(system, cases=cases)
+        written = results.final(output.write_static(result, results.stage))
     _emit(
         output.static_document(result),
         output.format_static(result, loaded) + _wrote(written),
@@ -879,9 +880,11 @@ def tra(problem: str, variant: str | None, out: str | None, as_json: bool) -> No
     from .model import build_system
     from .output import statics as output
 
-    system = build_system(_load(problem), variant)
-    result = analyse_tra(system)
-    written = output.write_tra(result, system, _out(out, problem))
+    loaded = _load(problem)
+    with _results(_out(out, problem)) as results:
+        system = build_system(loaded, variant)
+        result = analyse_tra(system)
+        written = results.final(output.write_tra(result, system, results.stage))
     _emit(output.tra_document(result), output.format_tra(result) + _wrote(written), as_json)
 
 

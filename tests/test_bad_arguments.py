@@ -91,6 +91,10 @@ COMMANDS = {
     "sensitivity": ("sensitivity", OEM),
     "frf": FRF,
     "export": ("export", OEM, "--format", "casadi"),
+    "static": ("static", OEM),
+    "tra": ("tra", OEM),
+    "isolation": ("isolation", OEM, "--excitation", "idle_to_drive"),
+    "robustness": ("robustness", OEM, "--samples", "100"),
 }
 
 

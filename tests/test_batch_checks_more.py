@@ -110,3 +110,22 @@ def test_separation_is_judged_by_the_frequencies_whichever_mode_is_which(checked
     start = np.array(prepared.setup.start_order)
     reordered = [not np.array_equal(np.argsort(f, kind="stable"), start) for f in frequencies]
     assert any(reordered), "no design in another order: the test would prove nothing"
+
+
+def test_a_batch_of_a_problem_with_rods_gives_the_scalar_statics(oem):
+    """The maps hold three rows per element, mounts and then rods: a problem with rods (one
+    per body, `builders.with_elements`) batches like its one-by-one statics."""
+    from builders import with_elements
+
+    from mountopt.analysis.static import batch_statics
+    from mountopt.model import build_system
+
+    system = build_system(with_elements(oem, np.random.default_rng(3)), "12dof")
+    assert system.problem.rods, "no rods: the test would prove nothing"
+    rng = np.random.default_rng(4)
+    parameters = system.parameters.nominal * rng.uniform(0.9, 1.1, (4, len(system.parameters)))
+    batch = batch_statics(system, parameters)
+    for s, p in enumerate(parameters):
+        maps, local = system.local_deflections(p)
+        np.testing.assert_allclose(batch.local_maps[s], maps, atol=1e-12)
+        np.testing.assert_allclose(batch.static_local[s], local, rtol=1e-12)

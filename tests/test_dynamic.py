@@ -12,6 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import yaml
 from conftest import ROOT
 from scipy.interpolate import PchipInterpolator
 from scipy.optimize import minimize_scalar
@@ -34,7 +35,7 @@ from mountopt.problem import (
     Problem,
     Variant,
 )
-from mountopt.schema import load_problem
+from mountopt.schema import load_problem, problem_from_document
 
 TWO_PI = 2 * np.pi
 # NVHteam, Hydraulic/InputParameters.m (mount 1, vertical): the effective lumped form.
@@ -381,3 +382,13 @@ def test_a_table_mount_exports_to_nl_and_solves_there_to_the_same_optimum(tmp_pa
     np.testing.assert_allclose(
         sorted(m.frequency_hz for m in solution.optimal.modes), again.frequencies_hz, rtol=1e-7
     )
+
+
+def test_a_table_mount_with_a_static_stiffness_loads_without_a_traceback():
+    """A mount whose stiffness comes from its `dynamic` table has no `stiffness`: the check
+    of its `static_stiffness` against the dynamic one must not read it."""
+    text = TABLE_PROBLEM.replace(
+        "    dynamic:\n", "    static_stiffness: [80, 80, 160]\n    dynamic:\n", 1
+    )
+    problem = problem_from_document(yaml.safe_load(text))
+    assert problem.mounts[2].static_stiffness is not None

@@ -200,7 +200,7 @@ def batch_statics(
     parameters = np.atleast_2d(np.asarray(parameters, float))
     columns, function = reduced_function(system, parameters, varying, STATIC_OUTPUTS)
     static, maps, local = batch_evaluate(function, parameters[:, columns])
-    count, elements = len(parameters), len(system.problem.mounts)
+    count, elements = len(parameters), len(system.problem.elements)
     return BatchStatics(
         static, maps.reshape(count, elements, 3, system.size), local.reshape(count, elements, 3)
     )

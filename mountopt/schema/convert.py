@@ -392,7 +392,12 @@ def _static_warnings(parsed: ProblemIn) -> list[str]:
         if isinstance(mount, RodIn):
             continue
         static = mount.static_stiffness
-        if static is not None and any(s > k for s, k in zip(static, mount.stiffness, strict=True)):
+        given = mount.stiffness  # None where a `dynamic` table gives it (compared in _mount)
+        if (
+            static is not None
+            and given is not None
+            and any(s > k for s, k in zip(static, given, strict=True))
+        ):
             warnings.append(
                 f"mounts[{index}].static_stiffness: {list(static)} exceeds the (dynamic) "
                 f"stiffness {list(mount.stiffness)} on some axis; rubber is stiffer dynamically"
