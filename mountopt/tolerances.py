@@ -146,7 +146,7 @@ class Corners:
     """Corners of the tolerance box, u_i = +-1: all of them, or a seeded sample, each as the
     code whose bits (the first parameter the highest) are 1 where u_i = +1."""
 
-    codes: np.ndarray  # (count,) int64, ascending
+    codes: np.ndarray  # (count,) ascending: int64, or Python ints beyond CODE_BITS parameters
     size: int  # k
 
     @property
@@ -161,10 +161,16 @@ class Corners:
         return len(self.codes)
 
 
+CODE_BITS = 62  # int64 codes below this; larger boxes code their corners as Python ints
+
+
 def corner_deviations(codes: np.ndarray, size: int) -> np.ndarray:
     """(count, k): u of each corner code."""
-    bits = (np.asarray(codes, np.int64)[:, None] >> np.arange(size - 1, -1, -1)) & 1
-    return np.where(bits == 1, 1.0, -1.0)
+    if size > CODE_BITS:
+        bits = np.array([[(int(c) >> j) & 1 for j in range(size - 1, -1, -1)] for c in codes])
+    else:
+        bits = (np.asarray(codes, np.int64)[:, None] >> np.arange(size - 1, -1, -1)) & 1
+    return np.where(bits.reshape(len(codes), size) == 1, 1.0, -1.0)
 
 
 def corners(size: int, rng: np.random.Generator, limit: int = CORNER_LIMIT) -> Corners:
@@ -174,6 +180,11 @@ def corners(size: int, rng: np.random.Generator, limit: int = CORNER_LIMIT) -> C
     if total <= limit:
         return Corners(np.arange(total, dtype=np.int64), size)
     chosen: set[int] = set()
+    if size > CODE_BITS:  # rng.integers stops at int64: draw the k bits as bytes
+        width = (size + 7) // 8
+        while len(chosen) < limit:
+            chosen.add(int.from_bytes(rng.bytes(width), "big") >> (8 * width - size))
+        return Corners(np.array(sorted(chosen), dtype=object), size)
     while len(chosen) < limit:
         chosen.update(int(c) for c in rng.integers(0, total, limit - len(chosen), dtype=np.int64))
     return Corners(np.array(sorted(chosen), np.int64), size)

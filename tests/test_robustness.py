@@ -120,6 +120,20 @@ def test_a_corner_sample_is_distinct_and_seeded():
     assert every.tolist()[:2] == [[-1, -1, -1], [-1, -1, 1]] and len({*map(tuple, every)}) == 8
 
 
+def test_a_box_beyond_int64_codes_samples_distinct_corners():
+    """300 toleranced parameters (100 elements' u, v, w): 2^300 corners have no int64 code;
+    the sample is still distinct, seeded, and every row a corner, each bit its own."""
+    sample = corners(300, np.random.default_rng(1), limit=64)
+    again = corners(300, np.random.default_rng(1), limit=64)
+    assert sample.total == 2**300 and len(sample) == 64 and not sample.complete
+    assert list(sample.codes) == list(again.codes)
+    deviations = corner_deviations(sample.codes, 300)
+    assert deviations.shape == (64, 300) and len({row.tobytes() for row in deviations}) == 64
+    for code, row in zip(sample.codes[:3], deviations, strict=False):
+        assert int("".join("1" if u > 0 else "0" for u in row), 2) == code
+    assert 0.4 < (deviations > 0).mean() < 0.6  # the bits are fair
+
+
 def test_the_same_seed_gives_the_same_samples_whatever_the_count():
     """Chunk k of the samples comes from its own generator: the first 20000 of 40000
     samples are the 20000 of a shorter run."""

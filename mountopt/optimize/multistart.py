@@ -520,10 +520,12 @@ def solve_start(task: tuple[Start, np.ndarray, bool]) -> Solution:
     problem, solver, bound_response = start.problem, start.solver, start.bound_response
     with _ONE_SOLVE:  # a cached CasADi solver is not safe to call from two threads
         prepared = prepare(
-            problem, solver, bound_response=bound_response, transcription=start.transcription
+            problem,
+            solver,
+            design=None if initial else design,
+            bound_response=bound_response,
+            transcription=start.transcription,
         )
-        if not initial:
-            prepared = _prepare_start(problem, solver, design, bound_response, start.transcription)
         return solve(prepared, design, create_solver(prepared))
 
 

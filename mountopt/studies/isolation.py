@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import limits
 from ..analysis.isolation import SpeedResponse, speed_response
 from ..errors import InputError
 from ..model import build_system
@@ -59,8 +60,7 @@ def isolation_study(
     progress: Callable[[list], Iterable] | None = None,
 ) -> IsolationStudy:
     chosen = named_excitation(problem, excitation)
-    if points < 2:
-        raise InputError([f"points: need at least 2, got {points}"])
+    limits.check_count("points", points, 2, limits.MAX_FRF_POINTS)
     names = [v.name for v in problem.variants] if variants is None else list(variants)
     if not names:
         raise InputError(["variants: choose at least one variant"])
