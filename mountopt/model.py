@@ -472,11 +472,6 @@ class System:
             mass, stiffness, damping, static = (o.reshape(n, n).copy() for o in outputs[:4])
         return Matrices(mass, stiffness, damping, static)
 
-    def symbolic(self, p) -> tuple:
-        """M, K, D, K_s, the local deflection maps and the static local stiffnesses, as
-        expressions of a symbolic parameter vector."""
-        return self.function(p)
-
     def local_deflections(self, p: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Each element's local deflection map `T A` over the free DOFs (E, 3, n) and its
         static stiffness along u, v, w (E, 3)."""

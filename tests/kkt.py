@@ -71,6 +71,5 @@ def kkt_residual(prepared, solution) -> tuple[float, int]:
         ]
     )
     active = active_constraint_gradients(prepared, design, frequencies)
-    multipliers, residual = nnls(active, gradient)
-    assert np.all(multipliers >= 0)
+    _, residual = nnls(active, gradient)  # multipliers >= 0 by construction
     return residual / np.linalg.norm(gradient), active.shape[1]

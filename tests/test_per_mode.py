@@ -69,7 +69,8 @@ def test_equal_weights_give_todays_f1_to_the_last_bit(oem, folder):
     assert np.array_equal(first.x, second.x)
     assert first.optimal.check("decoupling").value == second.optimal.check("decoupling").value
     assert first.optimal.check("decoupling").value == first.optimal.decoupling  # 6 - sum
-    assert first.optimal.decoupling == pytest.approx(0.996211, abs=5e-7)  # the README's
+    # A regression guard: the analytic peer (test_analytic_peer.py) reaches it independently.
+    assert first.optimal.decoupling == pytest.approx(0.996211, abs=5e-7)
     doubled = prepare(
         oem_with(
             folder,

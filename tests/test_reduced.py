@@ -160,7 +160,7 @@ def test_the_tracked_modes_are_the_analysis_ones_along_a_path(reduced):
         x = (1 - t) * start + t * end
         derivatives.gradient(x)  # a derivative point: the reference moves on
         _, frequencies, _ = transcription.unpack(x, nlp.p0)
-        np.testing.assert_allclose(np.sort(frequencies), np.sort(numeric(reduced, x)[1]), rtol=1e-9)
+        np.testing.assert_allclose(frequencies, numeric(reduced, x)[1], rtol=1e-9)  # slot by slot
 
 
 def test_an_explicit_reduced_transcription_with_a_solver_it_cannot_feed_is_named(oem):

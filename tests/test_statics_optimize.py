@@ -23,7 +23,13 @@ from mountopt.schema import load_problem
 from mountopt.solvers import Status
 from mountopt.units import MM, to_mm
 
-F1_PAPER_PROBLEM = 0.996211  # the oem optimum without the new criteria
+
+@pytest.fixture(scope="module")
+def nominal_f1(oem) -> float:
+    """oem's optimum without the new criteria, solved here (the limits' cost is against it)."""
+    solution = solve(prepare(oem, transcription="full"))
+    assert solution.status is Status.OPTIMAL
+    return solution.optimal.decoupling
 
 
 def _with(problem, *criteria, **changes):
@@ -153,7 +159,7 @@ def _active(solution, key):
     return check
 
 
-def test_static_limits_active_on_the_curb_load_verified_by_the_static_analysis(oem):
+def test_static_limits_active_on_the_curb_load_verified_by_the_static_analysis(oem, nominal_f1):
     engine_mounts = 3
     limits = Limits(deflection=((8 * MM, 8 * MM, 5 * MM),) * engine_mounts + (None,) * 4)
     problem = _with(oem, StaticLimits(), load_cases=oem.load_cases[:1], limits=limits)
@@ -161,7 +167,7 @@ def test_static_limits_active_on_the_curb_load_verified_by_the_static_analysis(o
     check = _active(solution, "static_limits")
     assert "deflection w -5 mm" in check.detail
     assert solution.initial.check("static_limits").value < 0  # the start sags 5.3 mm
-    assert solution.optimal.decoupling > F1_PAPER_PROBLEM  # the limit costs decoupling
+    assert solution.optimal.decoupling > nominal_f1  # the limit costs decoupling
 
 
 def test_static_limits_hold_forces_too_and_read_each_problems_own_loads(oem):
@@ -196,10 +202,12 @@ def test_static_limits_hold_forces_too_and_read_each_problems_own_loads(oem):
     ("criterion", "key"),
     [(TraAngle(3.0), "tra_angle_deg"), (TraOffset(30 * MM), "tra_offset_mm")],
 )
-def test_tra_constraints_active_on_oem_verified_by_the_tra_analysis(oem, criterion, key):
+def test_tra_constraints_active_on_oem_verified_by_the_tra_analysis(
+    oem, criterion, key, nominal_f1
+):
     solution = _solved(_with(oem, criterion))
     _active(solution, key)
-    assert solution.optimal.decoupling > F1_PAPER_PROBLEM
+    assert solution.optimal.decoupling > nominal_f1
 
 
 @pytest.mark.parametrize(
@@ -234,7 +242,9 @@ def test_the_tra_objective_turns_the_tra_toward_a_mode(oem):
 
 
 @pytest.mark.parametrize("frame", ["tra", "principal"])
-def test_decoupling_in_a_frame_is_verified_by_the_numeric_analysis_in_that_frame(oem, frame):
+def test_decoupling_in_a_frame_is_verified_by_the_numeric_analysis_in_that_frame(
+    oem, frame, nominal_f1
+):
     problem = replace(oem, optimization=replace(oem.optimization, frame=frame))
     prepared = prepare(problem)
     assert prepared.settings.solver.transcription == "full"  # the reduced one has no frames
@@ -243,7 +253,7 @@ def test_decoupling_in_a_frame_is_verified_by_the_numeric_analysis_in_that_frame
     )
     solution = solve(prepared)
     assert solution.status is Status.OPTIMAL, solution.message  # NLP rates = numeric ones
-    assert abs(solution.optimal.decoupling - F1_PAPER_PROBLEM) > 1e-4  # another objective
+    assert abs(solution.optimal.decoupling - nominal_f1) > 1e-4  # another objective
 
 
 def test_load_cases_enter_the_nlp_only_through_static_limits(oem):

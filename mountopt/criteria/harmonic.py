@@ -125,11 +125,6 @@ def grid_start(q: np.ndarray, dof_scale: np.ndarray, amplitude: np.ndarray) -> n
     return np.stack([scaled.real, scaled.imag], axis=1).ravel()
 
 
-def square_magnitudes(parts: list[tuple[Symbolic, Symbolic]]) -> Symbolic:
-    """Sum over (real, imaginary) pairs of vectors of |.|^2."""
-    return sum(ca.sumsqr(re) + ca.sumsqr(im) for re, im in parts)
-
-
 class OnGrid:
     """What the criteria on an excitation's grid share; they have `excitation` and `points`."""
 

@@ -137,7 +137,6 @@ Matrix3 = Annotated[tuple[tuple[float, float, float], ...], rows(3, 3, "rows")]
 Points2 = Annotated[tuple[tuple[float, float, float], ...], rows(2, 3, "points", limits.COORDINATE)]
 Sequence = Annotated[str, BeforeValidator(sequence)]
 Count = Annotated[int, BeforeValidator(whole_number), Field(ge=0)]
-PositiveCount = Annotated[int, BeforeValidator(whole_number), Field(ge=1)]
 Seed = Annotated[int, BeforeValidator(whole_number), Field(ge=0, le=limits.MAX_SEED)]
 
 

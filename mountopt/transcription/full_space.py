@@ -206,7 +206,6 @@ def _robust_blocks(
         blocks.owners[block.name] = blocks.owners[name]
         eligible = next(b for b in gathered.eligible if b.name == name)
         outputs[f"robust_{name}_value"] = eligible.expression
-        outputs[f"robust_{name}_derivative"] = robust.derivatives[name]
     blocks.owners.update({b.name: "robust" for b in robust.hidden})
     return robust
 

@@ -495,10 +495,6 @@ class Evaluator:
             values[self._mount_cgs[:, 1]],
         )
 
-    def _element_parts(self, point: _Point) -> tuple[np.ndarray, ...]:
-        """W (E, 3, 12), dW/dr (E, c, 3, 12) and k (E, 3) of the designed elements."""
-        return point.elements
-
     @staticmethod
     def _scale(point: _Point) -> np.ndarray:
         """dlambda/df = 8 pi^2 f, kept off zero: a mode at 0 Hz (a design outside the bounds,
