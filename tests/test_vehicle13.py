@@ -172,3 +172,23 @@ def test_every_element_and_an_inclination_enter_the_exported_nl(tmp_path):
     export.export_problem(problem, ("nl",), tmp_path, "v")
     objective, success = solve_nl(tmp_path / "v.nl")
     assert success and objective == pytest.approx(solved.objective, rel=1e-6)
+
+
+def test_clear_of_is_checked_on_the_distance_whichever_side_a_mode_lies(prepared, monkeypatch):
+    """The check is min |f_j - f_w| - margin over the engine modes j and the hops w (brute
+    force on the analysis' frequencies), and a start on the other side changes nothing."""
+    from dataclasses import replace as replaced
+
+    from mountopt.criteria import ClearOf
+
+    setup, criterion = prepared.setup, prepared.settings.criterion(ClearOf)
+    analysis = setup.initial
+    expected = min(
+        abs(mode.frequency_hz - analysis.other(c.mode).frequency_hz) - c.margin_hz
+        for c in criterion.clearances
+        for mode in analysis.modes
+    )
+    assert criterion.check(analysis, setup).value == pytest.approx(expected, abs=1e-12)
+    flipped = tuple(replaced(p, side=-p.side) for p in criterion.pairs(setup))
+    monkeypatch.setattr(ClearOf, "pairs", lambda self, setup: flipped)
+    assert criterion.check(analysis, setup).value == pytest.approx(expected, abs=1e-12)

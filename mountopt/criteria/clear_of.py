@@ -145,7 +145,9 @@ class ClearOf(Criterion):
         for pair in pairs:
             clearance = self.clearances[pair.clearance]
             other = analysis.other(clearance.mode).frequency_hz
-            gap = pair.side * (analysis.modes[pair.slot].frequency_hz - other)
+            # |f_j - f_w|: the requirement whichever side a mode lies (a part as built may
+            # cross over); at a feasible point of the NLP it is the start side's gap.
+            gap = abs(analysis.modes[pair.slot].frequency_hz - other)
             margins.append(gap - clearance.margin_hz)
         worst = int(np.argmin(margins))
         pair = pairs[worst]
