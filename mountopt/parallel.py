@@ -69,14 +69,27 @@ class DaskExecutor(Executor):
             return []
         futures = self.client.map(function, list(items), pure=False)
         if progress is not None:  # as they finish; the results still in the items' order
-            from distributed import as_completed
-
-            for _ in progress(list(as_completed(futures))):
+            for _ in progress(_Finishing(futures)):  # type: ignore[arg-type]
                 pass
         return self.client.gather(futures)
 
     def describe(self) -> str:
         return f"on dask ({self.label}, {self.workers} workers)"
+
+
+class _Finishing:
+    """The futures in the order they finish, with a length (a progress bar needs one)."""
+
+    def __init__(self, futures: list) -> None:
+        self.futures = futures
+
+    def __len__(self) -> int:
+        return len(self.futures)
+
+    def __iter__(self) -> Iterator:
+        from distributed import as_completed
+
+        return iter(as_completed(self.futures))
 
 
 def _distributed():
