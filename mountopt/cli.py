@@ -419,15 +419,13 @@ def _with_robust(problem: Problem, method: str) -> Problem:
     from dataclasses import replace
 
     from .problem import RobustMethod, RobustSettings
-    from .tolerances import frequency_dependence
+    from .tolerances import robust_obstacles
 
     settings = problem.optimization
     if settings is None:
         raise InputError([f"--robust: {problem.source} has no `optimization` block"])
-    if problem.tolerances is None:
-        raise InputError(["--robust: needs the file's top-level `tolerances` block"])
-    if reason := frequency_dependence(problem.mounts):
-        raise InputError([f"--robust: {reason}"])
+    if reasons := robust_obstacles(problem.tolerances, problem.mounts):
+        raise InputError([f"--robust: {r}" for r in reasons])
     robust = replace(settings.robust or RobustSettings(), method=RobustMethod(method))
     return replace(problem, optimization=replace(settings, robust=robust))
 
@@ -977,7 +975,9 @@ EXPORT_FORMATS = ("nl", "casadi", "c")
 @out_option("the files", default="results/<problem file stem>/export/")
 @json_option
 def export_nlp(problem: str, formats: tuple[str, ...], out: str | None, as_json: bool) -> None:
-    """Write the decoupling NLP for other solvers, exactly as `mountopt solve` solves it.
+    """Write the decoupling NLP for other solvers: the full transcription's, exactly as
+    `mountopt solve --transcription full` solves it (`.nl` needs explicit algebra, which the
+    default reduced transcription does not have).
 
     The same variables, bounds, constraints, objective and initial point, in AMPL .nl,
     CasADi's own format or C code. Files are named after the problem file's stem (oem.nl,

@@ -20,6 +20,16 @@ from .model import System
 from .problem import AXES, LOCAL_AXES, Distribution, Mount, Tolerances
 
 
+def robust_obstacles(tolerances: Tolerances | None, mounts) -> list[str]:
+    """Why a problem's constraints cannot take their robust form (none: they can)."""
+    reasons = []
+    if tolerances is None:
+        reasons.append("needs the top-level `tolerances` block; the file has none")
+    if reason := frequency_dependence(mounts):
+        reasons.append(reason)
+    return reasons
+
+
 def frequency_dependence(mounts: tuple[Mount, ...] | list[Mount]) -> str | None:
     """Why the tolerance studies and the robust form cannot take these mounts, if they
     cannot: both differentiate and batch the constant K only."""

@@ -39,7 +39,7 @@ from ..problem import (
     Tolerances,
     Variant,
 )
-from ..tolerances import frequency_dependence
+from ..tolerances import robust_obstacles
 from ..units import FILE_UNITS, MM, N_PER_MM, STANDARD_GRAVITY
 from . import forms
 from .dynamics import hydraulic_warning, mount_dynamics
@@ -360,13 +360,7 @@ def _robust(
     if spec is None:
         return None, []
     where = ("optimization", "robust")
-    messages = []
-    if tolerances is None:
-        messages.append(
-            located(document, where, "needs the top-level `tolerances` block; the file has none")
-        )
-    if reason := frequency_dependence(mounts):
-        messages.append(located(document, where, reason))
+    messages = [located(document, where, r) for r in robust_obstacles(tolerances, mounts)]
     method = RobustMethod(spec.method)
     if spec.k is not None and method is not RobustMethod.SIGMA:
         messages.append(
