@@ -203,37 +203,6 @@ class _Lookup:
         return [self[f"{prefix}.{c}"] for c in components]
 
 
-def assemble_full(problem: Problem, parameters: ParameterVector, p) -> tuple[ca.SX, ...]:
-    """M, K, D and the static stiffness K_s over all six coordinates of every body, in the
-    order of `problem.bodies`, and each element's local deflection map `T A` (3 rows per
-    element) and static local stiffness (3 per element)."""
-    lookup = _Lookup(parameters, p)
-    size = 6 * len(problem.bodies)
-    column = _columns(problem)
-    mass = ca.SX(size, size)
-    for body in problem.bodies:
-        prefix = f"bodies.{body.name}"
-        start = column[body.name]
-        mass[start : start + 6, start : start + 6] = body_mass_matrix(
-            lookup[f"{prefix}.mass"], lookup.vector(f"{prefix}.inertia", INERTIA_KEYS)
-        )
-    stiffness = ca.SX(size, size)
-    damping = ca.SX(size, size)
-    static = ca.SX(size, size)
-    local_maps, static_local = [], []
-    for element in problem.elements:
-        for spring in element_springs(lookup, element, column, size):
-            deflection = spring.deflection
-            stiffness += deflection.T @ spring.real @ deflection
-            damping += deflection.T @ spring.imag @ deflection
-        for spring in element_springs(lookup, element, column, size, static=True):
-            static += spring.deflection.T @ spring.real @ spring.deflection
-        local_map, local_stiffness = static_local_parts(lookup, element, column, size)
-        local_maps.append(local_map)
-        static_local.append(local_stiffness)
-    return mass, stiffness, damping, static, ca.vertcat(*local_maps), ca.vertcat(*static_local)
-
-
 def _columns(problem: Problem) -> dict[str, int]:
     return {body.name: 6 * i for i, body in enumerate(problem.bodies)}
 
@@ -632,37 +601,225 @@ def numeric_system(shape: Topology, function: ca.Function) -> Buffered:
     return NUMERIC_SYSTEMS.get(shape, lambda: Buffered(dense(function)))
 
 
-# The symbolic M, K, D over every body's coordinates, per bodies and elements (and their
-# dynamics, which add parameters): the variants of a problem differ only in the free DOFs, so
-# they share one assembly (its cost grows with the elements, a variant's slice of it does not).
-ASSEMBLIES: StructureCache[tuple[ca.SX, tuple[ca.SX, ...]]] = StructureCache(size=8)
+# --- the system function: element functions mapped over the elements ----------------------
+#
+# An element's expressions depend on its kind and on which of its ends is ground, not on its
+# numbers or its bodies: one small SX function per kind, over the 12 coordinates of the two
+# bodies an element joins, holds the physics (`element_springs`, `static_local_parts`). A
+# topology's function maps it over the elements of that kind and adds the blocks into the
+# free DOFs by constant 0/1 matrices: building it costs a few MX operations whatever the size.
+# Called on SX (the full-space NLP) it inlines, numbers folded in as before.
+
+ElementKey = tuple[str, bool, bool]  # the element's kind, whether each end is ground
+ENDS = ("a", "b")  # the bodies' roles in an element function
 
 
-def _assembly(problem: Problem) -> tuple[ca.SX, tuple[ca.SX, ...]]:
-    parameters = problem_parameters(problem)
-    p = ca.SX.sym("p", len(parameters))
-    return p, assemble_full(problem, parameters, p)
+def element_key(element: Mount | Rod) -> ElementKey:
+    first, second = element.connects
+    return element_kind(element), first == GROUND, second == GROUND
+
+
+class _Recording:
+    """A `_Lookup` that hands out a fresh symbol for each parameter the expressions read and
+    records its role: ("element", suffix) for the element's own, ("cg", end, axis) for a CG of
+    a body it joins."""
+
+    def __init__(self, element: Mount | Rod) -> None:
+        self._prefix = f"mounts.{element.name}."
+        self._ends = {
+            f"bodies.{body}.cg.": end
+            for body, end in zip(element.connects, ENDS, strict=True)
+            if body != GROUND
+        }
+        self.roles: list[tuple[str, ...]] = []
+        self.symbols: list[ca.SX] = []
+        self._seen: dict[str, ca.SX] = {}
+
+    def _role(self, name: str) -> tuple[str, ...]:
+        if name.startswith(self._prefix):
+            return ("element", name[len(self._prefix) :])
+        for prefix, end in self._ends.items():
+            if name.startswith(prefix):
+                return ("cg", end, name[len(prefix) :])
+        raise KeyError(name)
+
+    def __getitem__(self, name: str) -> ca.SX:
+        if name not in self._seen:
+            role = self._role(name)
+            self._seen[name] = ca.SX.sym("_".join(role))
+            self.roles.append(role)
+            self.symbols.append(self._seen[name])
+        return self._seen[name]
+
+    def vector(self, prefix: str, components: tuple[str, ...]) -> list:
+        return [self[f"{prefix}.{c}"] for c in components]
+
+
+@dataclass(frozen=True)
+class ElementFunction:
+    """`element(parameters) -> (K, D, K_s, local map, static local)` of one kind over the 12
+    coordinates of its two bodies (the first's six, then the second's; a ground end's are
+    zero), and the role of each input parameter."""
+
+    function: ca.Function
+    roles: tuple[tuple[str, ...], ...]
+
+    def indices(self, element: Mount | Rod, parameters: ParameterVector) -> list[int]:
+        """Where this element's inputs sit in p."""
+        bodies = dict(zip(ENDS, element.connects, strict=True))
+        prefix = f"mounts.{element.name}."
+        return [
+            parameters.index(prefix + role[1])
+            if role[0] == "element"
+            else parameters.index(f"bodies.{bodies[role[1]]}.cg.{role[2]}")
+            for role in self.roles
+        ]
+
+
+ELEMENT_FUNCTIONS: StructureCache[ElementFunction] = StructureCache(size=16)
+
+
+def element_function(element: Mount | Rod) -> ElementFunction:
+    """The element function of `element`'s kind, built once per process from its springs."""
+    return ELEMENT_FUNCTIONS.get(element_key(element), lambda: _build_element(element))
+
+
+def _build_element(element: Mount | Rod) -> ElementFunction:
+    lookup = _Recording(element)
+    column = {body: 6 * k for k, body in enumerate(element.connects) if body != GROUND}
+    size = 12
+    stiffness, damping, static = ca.SX(size, size), ca.SX(size, size), ca.SX(size, size)
+    for spring in element_springs(lookup, element, column, size):
+        deflection = spring.deflection
+        stiffness += deflection.T @ spring.real @ deflection
+        damping += deflection.T @ spring.imag @ deflection
+    for spring in element_springs(lookup, element, column, size, static=True):
+        static += spring.deflection.T @ spring.real @ spring.deflection
+    local_map, static_local = static_local_parts(lookup, element, column, size)
+    outputs = [stiffness, damping, static, local_map, static_local]
+    function = ca.Function(
+        "element", [ca.vertcat(*lookup.symbols)], [ca.densify(o) for o in outputs]
+    )
+    return ElementFunction(function, tuple(lookup.roles))
+
+
+BODY_FUNCTIONS: StructureCache[ca.Function] = StructureCache(size=1)
+BODY_KEYS = ("mass", *(f"inertia.{k}" for k in INERTIA_KEYS))
+
+
+def body_function() -> ca.Function:
+    """`body(mass, inertia) -> M`: a body's 6 x 6 mass matrix at its CG."""
+
+    def build() -> ca.Function:
+        values = ca.SX.sym("body", len(BODY_KEYS))
+        matrix = body_mass_matrix(values[0], ca.vertsplit(values[1:]))
+        return ca.Function("body", [values], [ca.densify(matrix)])
+
+    return BODY_FUNCTIONS.get("body", build)
+
+
+def _scatter(coordinates: np.ndarray, rows: np.ndarray, shape: tuple[int, int]) -> ca.DM:
+    """The 0/1 matrix that adds blocks, stacked side by side (block e: rows x width, entry
+    (i, j) from row `rows[e, i]`, column `coordinates[e, j]` of the target; -1: dropped),
+    into vec of a `shape` matrix, from vec of the stack."""
+    count, width = coordinates.shape
+    height = rows.shape[1]
+    block, i, j = np.meshgrid(np.arange(count), np.arange(height), np.arange(width), indexing="ij")
+    target_row, target_column = rows[block, i], coordinates[block, j]
+    keep = (target_row >= 0) & (target_column >= 0)
+    source = (block * width + j) * height + i
+    target = target_column * shape[0] + target_row
+    sparsity = ca.Sparsity.triplet(
+        shape[0] * shape[1], count * width * height, target[keep].tolist(), source[keep].tolist()
+    )
+    return ca.DM(sparsity, 1.0)
+
+
+def _added(blocks: ca.MX, scatter: ca.DM, shape: tuple[int, int]) -> ca.MX:
+    return ca.reshape(ca.mtimes(scatter, ca.vec(blocks)), *shape)
+
+
+def _mapped_over(function: ca.Function, p: ca.MX, indices: np.ndarray) -> list[ca.MX]:
+    """`function` on each row of `indices` into `p`, its outputs side by side."""
+    count, width = indices.shape
+    inputs = ca.reshape(p[indices.ravel().tolist()], width, count)
+    outputs = function.map(count)(inputs)
+    return list(outputs) if isinstance(outputs, tuple | list) else [outputs]
 
 
 def _build_function(problem: Problem, shape: Topology) -> ca.Function:
-    free = _free_indices(problem, shape.dofs)
-    p, (mass, stiffness, damping, static, local_maps, static_local) = ASSEMBLIES.get(
-        (shape.bodies, shape.elements, shape.dynamics), lambda: _assembly(problem)
+    """M, K, D, K_s, the local maps and static stiffnesses of a topology as one MX function of
+    p: the body and element functions mapped over the bodies and elements."""
+    parameters = problem_parameters(problem)
+    free = {dof: k for k, dof in enumerate(shape.dofs)}
+    n, count = len(shape.dofs), len(problem.elements)
+    square = (n, n)
+
+    def coordinates(body: str) -> list[int]:
+        return [-1] * 6 if body == GROUND else [free.get((body, d), -1) for d in DIRECTIONS]
+
+    p = ca.MX.sym("p", len(parameters))
+    body_indices = np.array(
+        [[parameters.index(f"bodies.{b.name}.{key}") for key in BODY_KEYS] for b in problem.bodies]
     )
+    body_coordinates = np.array([coordinates(b.name) for b in problem.bodies])
+    [masses] = _mapped_over(body_function(), p, body_indices)
+    mass = _added(masses, _scatter(body_coordinates, body_coordinates, square), square)
+    stiffness, damping, static = ca.MX(n, n), ca.MX(n, n), ca.MX(n, n)
+    local_maps, static_local = ca.MX(3 * count, n), ca.MX(3 * count, 1)
+    groups: dict[ElementKey, list[int]] = {}
+    for position, element in enumerate(problem.elements):
+        groups.setdefault(element_key(element), []).append(position)
+    for members in groups.values():
+        chosen = [problem.elements[k] for k in members]
+        kind = element_function(chosen[0])
+        indices = np.array([kind.indices(e, parameters) for e in chosen], int)
+        ends = np.array([[c for b in e.connects for c in coordinates(b)] for e in chosen])
+        rows = 3 * np.array(members)[:, None] + np.arange(3)
+        blocks = _mapped_over(kind.function, p, indices)
+        square_scatter = _scatter(ends, ends, square)
+        stiffness += _added(blocks[0], square_scatter, square)
+        damping += _added(blocks[1], square_scatter, square)
+        static += _added(blocks[2], square_scatter, square)
+        local_maps += _added(blocks[3], _scatter(ends, rows, (3 * count, n)), (3 * count, n))
+        single = np.zeros((len(members), 1), int)
+        static_local += _added(blocks[4], _scatter(single, rows, (3 * count, 1)), (3 * count, 1))
     return ca.Function(
         "system",
         [p],
-        [
-            mass[free, free],
-            stiffness[free, free],
-            damping[free, free],
-            static[free, free],
-            local_maps[:, free],
-            static_local,
-        ],
+        [mass, stiffness, damping, static, local_maps, static_local],
         ["p"],
         ["M", "K", "D", "Ks", "local_maps", "static_local"],
     )
+
+
+SYSTEM_OUTPUTS = ("M", "K", "D", "Ks", "local_maps", "static_local")
+OUTPUT_FUNCTIONS: StructureCache[dict[str, ca.Function]] = StructureCache(size=64)
+
+
+class SymbolicOutputs:
+    """A topology's system outputs on symbolic parameters, each built on first use: a
+    transcription whose criteria read only M builds no K (`outputs["M"]`)."""
+
+    def __init__(self, shape: Topology, function: ca.Function, p) -> None:
+        self._parts = OUTPUT_FUNCTIONS.get(shape, lambda: _output_functions(function))
+        self._p = p
+        self._values: dict[str, ca.SX] = {}
+
+    def __getitem__(self, name: str):
+        if name not in self._values:
+            self._values[name] = self._parts[name](self._p)
+        return self._values[name]
+
+
+def _output_functions(function: ca.Function) -> dict[str, ca.Function]:
+    """One Function per output of `function`, each holding only the operations it needs."""
+    inputs = function.mx_in()
+    outputs = function.call(inputs, True, False)  # inlined: each keeps what it depends on
+    return {
+        name: ca.Function(name, inputs, [output])
+        for name, output in zip(function.name_out(), outputs, strict=True)
+    }
 
 
 # --- frequency-dependent stiffness ---------------------------------------------------------

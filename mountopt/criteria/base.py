@@ -178,12 +178,7 @@ class SymbolicModel:
 
     design: Symbolic  # the normalized design variables, in [0, 1]
     p: Symbolic  # every model parameter, as an expression of the design and the data
-    mass: Symbolic
-    stiffness: Symbolic
-    damping: Symbolic
-    static_stiffness: Symbolic  # K_s, for static criteria (the modes use the dynamic K)
-    local_maps: Symbolic  # (3E, n): each element's local deflection T A, three rows each
-    static_local: Symbolic  # (3E,): each element's static stiffness along u, v, w
+    system: Any  # the system's outputs by name (`model.SYSTEM_OUTPUTS`), built when read
     frequencies: Symbolic  # (m,) Hz, one per tracked direction
     shapes: Symbolic  # (n, m) mass-normalized mode shapes
     energy: Symbolic  # (m,) each tracked mode's energy fraction in its tracked DOF
@@ -197,6 +192,33 @@ class SymbolicModel:
     # depend on frequency, and for the element forces (None where a transcription has none).
     dynamic_stiffness: Callable[[Symbolic], tuple[Symbolic, Symbolic]] | None = None
     element_terms: Callable[[Symbolic], tuple[SymbolicElement, ...]] | None = None
+
+    @property
+    def mass(self) -> Symbolic:
+        return self.system["M"]
+
+    @property
+    def stiffness(self) -> Symbolic:
+        return self.system["K"]
+
+    @property
+    def damping(self) -> Symbolic:
+        return self.system["D"]
+
+    @property
+    def static_stiffness(self) -> Symbolic:
+        """K_s, for static criteria (the modes use the dynamic K)."""
+        return self.system["Ks"]
+
+    @property
+    def local_maps(self) -> Symbolic:
+        """(3E, n): each element's local deflection T A, three rows each."""
+        return self.system["local_maps"]
+
+    @property
+    def static_local(self) -> Symbolic:
+        """(3E,): each element's static stiffness along u, v, w."""
+        return self.system["static_local"]
 
     def complex_stiffness(self, frequency_hz: Symbolic) -> tuple[Symbolic, Symbolic]:
         """K'(f) and K''(f) (K and D where no element depends on frequency)."""

@@ -31,7 +31,7 @@ from ..criteria.base import (
     SymbolicModel,
 )
 from ..design import DesignLayout
-from ..model import Topology
+from ..model import SymbolicOutputs, Topology
 from ..tolerances import ToleranceSet, tolerance_set
 from .nlp import Inequality, Nlp, Template
 from .robust import RobustStructure
@@ -216,24 +216,18 @@ def model_of(
     core: Mapping[str, ca.SX],
     design: ca.SX,
     p: ca.SX,
-    system: Sequence[ca.SX],
+    system: SymbolicOutputs,
     modes: tuple[ca.SX, ca.SX, ca.SX],
     **extra: Any,
 ) -> SymbolicModel:
     """What criteria see: the design, the model's p and the `system` outputs on it (M, K, D,
     K_s, the local maps and static stiffnesses), and the tracked modes (frequencies, shapes,
     energy fractions) as the transcription holds them; `extra` sets the optional fields."""
-    mass, stiffness, damping, static, local_maps, static_local = system
     frequencies, shapes, energy = modes
     return SymbolicModel(
         design=design,
         p=p,
-        mass=mass,
-        stiffness=stiffness,
-        damping=damping,
-        static_stiffness=static,
-        local_maps=local_maps,
-        static_local=static_local,
+        system=system,
         frequencies=frequencies,
         shapes=shapes,
         energy=energy,

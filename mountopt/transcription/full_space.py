@@ -32,6 +32,7 @@ import numpy as np
 from ..analysis.tracked import DesignAnalysis
 from ..cache import StructureCache
 from ..criteria.base import Block, Criterion, Setup, SymbolicModel, labelled
+from ..model import SymbolicOutputs
 from .common import (
     TWO_PI,
     Blocks,
@@ -97,8 +98,8 @@ def _build(structure: Structure, function: ca.Function, dynamic: Dynamic | None 
     if structure.robust is not None:  # the tolerances' deviations u, 0 in the NLP itself
         deviation = ca.SX.sym("u", len(structure.robust))
         p = deviate(p, structure.robust, core["tolerance_width"], deviation)
-    system = function(p)
-    mass, stiffness = system[0], system[1]
+    system = SymbolicOutputs(structure.topology, function, p)
+    mass, stiffness = system["M"], system["K"]
     dynamic_stiffness = None
     element_terms = None
     if dynamic is not None:

@@ -62,7 +62,13 @@ from ..cache import StructureCache
 from ..criteria.base import Block, Criterion, Setup, SymbolicModel
 from ..criteria.body_response import BodyResponse
 from ..errors import InputError
-from ..model import MOUNT_FIELDS, MountLayout, mount_deflection, numeric_system
+from ..model import (
+    MOUNT_FIELDS,
+    MountLayout,
+    SymbolicOutputs,
+    mount_deflection,
+    numeric_system,
+)
 from ..numeric import Buffered
 from ..problem import Mount
 from .common import (
@@ -682,9 +688,9 @@ def _symbolic_model(
     m = len(tracking)
     frequencies, shapes = ca.SX.sym("f", m), ca.SX.sym("phi", n, m)
     p = model_parameters(structure, core, design)
-    system = function(p)
+    system = SymbolicOutputs(structure.topology, function, p)
     phis = [shapes[:, j] for j in range(m)]
-    energy = energies(structure, core, phis, [system[0] @ phi for phi in phis])
+    energy = energies(structure, core, phis, [system["M"] @ phi for phi in phis])
     return model_of(
         structure,
         core,
