@@ -232,3 +232,33 @@ def test_torque_rods_carry_a_static_load_by_their_static_stiffness():
     matrices = build_system(turning).matrices()
     np.testing.assert_allclose(matrices.stiffness, np.diag(torsion))
     np.testing.assert_allclose(matrices.static_stiffness, np.diag(torsion) / 1.3)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_reversing_every_element_changes_no_matrix(seed):
+    """An element's deflection only changes sign when its ends swap (`A = [P_a, -P_b]`), so
+    M, K, D, K_s and the static forces stay. Reversed, the mounts to ground and the last rod
+    have ground as their first end: each kind of element function, either way round. A
+    mount's local deflection changes sign; a rod's stretch, along d = r2 - r1, does not."""
+    rng = np.random.default_rng(7300 + seed)
+    problem = with_elements(random_problem(rng, n_bodies=3), rng)
+    reversed_ = replace(
+        problem,
+        mounts=tuple(replace(m, connects=m.connects[::-1]) for m in problem.mounts),
+        rods=tuple(
+            replace(r, connects=r.connects[::-1], ends=r.ends[::-1], stiffness=r.stiffness[::-1])
+            for r in problem.rods
+        ),
+    )
+    assert any(e.connects[0] == "ground" for e in reversed_.elements)
+    before, after = build_system(problem), build_system(reversed_)
+    for name in ("mass", "stiffness", "damping", "static_stiffness"):
+        expected = getattr(before.matrices(), name)
+        np.testing.assert_allclose(
+            getattr(after.matrices(), name), expected, rtol=1e-12, atol=1e-9 * abs(expected).max()
+        )
+    maps, static = before.local_deflections()
+    maps_reversed, static_reversed = after.local_deflections()
+    sign = np.array([-1.0 if isinstance(e, Mount) else 1.0 for e in problem.elements])
+    np.testing.assert_allclose(maps_reversed, sign[:, None, None] * maps, atol=1e-12)
+    np.testing.assert_allclose(static_reversed, static, rtol=1e-12)
