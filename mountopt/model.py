@@ -170,12 +170,7 @@ def problem_parameters(problem: Problem) -> ParameterVector:
 
 def point_map(offset) -> ca.SX:
     """P(u) = [I3 | -[u]x]: CG coordinates to the displacement of a point at offset u."""
-    ux, uy, uz = offset[0], offset[1], offset[2]
-    return ca.vertcat(
-        ca.horzcat(1, 0, 0, 0, uz, -uy),
-        ca.horzcat(0, 1, 0, -uz, 0, ux),
-        ca.horzcat(0, 0, 1, uy, -ux, 0),
-    )
+    return ca.horzcat(ca.SX.eye(3), -ca.skew(offset))
 
 
 def body_mass_matrix(mass, inertia) -> ca.SX:
@@ -360,13 +355,12 @@ def _axis_projector(ends: list) -> ca.SX:
 
 
 def static_local_parts(
-    lookup: _Lookup, element: Mount | Rod, column: dict[str, int], size: int
+    lookup: _Lookup, element: Mount | Rod, spring: Spring, size: int
 ) -> tuple[ca.SX, ca.SX]:
     """An element's local deflection map (3 x size: along its u, v, w) and its static stiffness
     along them, whose product is the static force through it: for a mount `T A` and
     `f k` (in series with its attachment); for a rod, its axial stretch as the w row (u and v
-    rows zero) and its static axial stiffness."""
-    [spring, *_] = element_springs(lookup, element, column, size, static=True)
+    rows zero) and its static axial stiffness. `spring` is the element's first static one."""
     prefix = f"mounts.{element.name}"
     if isinstance(element, Rod):
         ends = [ca.vertcat(*lookup.vector(f"{prefix}.{end}", AXES)) for end in ROD_ENDS]
@@ -693,9 +687,10 @@ def _build_element(element: Mount | Rod) -> ElementFunction:
         deflection = spring.deflection
         stiffness += deflection.T @ spring.real @ deflection
         damping += deflection.T @ spring.imag @ deflection
-    for spring in element_springs(lookup, element, column, size, static=True):
+    static_springs = element_springs(lookup, element, column, size, static=True)
+    for spring in static_springs:
         static += spring.deflection.T @ spring.real @ spring.deflection
-    local_map, static_local = static_local_parts(lookup, element, column, size)
+    local_map, static_local = static_local_parts(lookup, element, static_springs[0], size)
     outputs = [stiffness, damping, static, local_map, static_local]
     function = ca.Function(
         "element", [ca.vertcat(*lookup.symbols)], [ca.densify(o) for o in outputs]
