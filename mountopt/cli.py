@@ -261,13 +261,11 @@ verbose_option = click.option(
 
 
 def _isolated(verbose: bool, function, *args):
-    """Runs a solver job in a child process; its stdout goes to stderr or nowhere. Meanwhile
-    the parent loads matplotlib for the figures it writes next."""
+    """Runs a solver job in a child process; its stdout goes to stderr or nowhere."""
     from . import solvers
-    from .output import plots
 
     stdout_to = sys.stderr.fileno() if verbose else os.open(os.devnull, os.O_WRONLY)
-    return solvers.isolated(function, *args, stdout_to=stdout_to, meanwhile=plots.preload)
+    return solvers.isolated(function, *args, stdout_to=stdout_to)
 
 
 def default_out(problem: str) -> Path:
@@ -366,6 +364,38 @@ def solve(
     anything else (the files are still written, and marked); 2 means bad input; 3 means the
     files could not be written.
     """
+    from .output import plots
+
+    with plots.figure_worker():  # matplotlib loads on the other core meanwhile
+        _solve(
+            problem,
+            solver,
+            transcription,
+            out,
+            local,
+            starts,
+            seed,
+            robust,
+            scheduler,
+            verbose,
+            as_json,
+        )
+
+
+def _solve(
+    problem: str,
+    solver: str | None,
+    transcription: str | None,
+    out: str | None,
+    local: bool,
+    starts: int | None,
+    seed: int | None,
+    robust: str | None,
+    scheduler: str | None,
+    verbose: bool,
+    as_json: bool,
+) -> None:
+    """`solve`'s work (see its help)."""
     from . import optimize, solvers
     from .output import optimization as output
     from .output.files import to_json

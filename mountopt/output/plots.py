@@ -7,9 +7,12 @@ start-up would otherwise pay for it.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
-from collections.abc import Callable
+import signal
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -27,20 +30,115 @@ def _figure_class():
     return Figure
 
 
-def preload() -> None:
-    """Imports matplotlib now, so that a caller can overlap it with other work."""
-    _figure_class()
-
-
 def _subplots(*grid, figsize, squeeze=True):
     figure = _figure_class()(figsize=figsize)
     return figure, figure.subplots(*grid, squeeze=squeeze)
 
 
-def draw_all(jobs: list[tuple[Callable[..., Path], tuple]]) -> list[Path]:
-    """Draws several figures, `function(*arguments)` each, two at a time in forked processes
-    where the platform forks (a figure is about 0.4 s of single-threaded drawing, and the
-    machine has a core to spare). Returns the paths in the order of `jobs`."""
+Jobs = list[tuple[Callable[..., Path], tuple]]
+
+
+class FigureWorker:
+    """A forked process that imports matplotlib as soon as it starts and then draws the
+    figures `draw_all` is given. Started before a command's own imports and work, it takes
+    matplotlib's import (about 0.4 s) off the command's critical path: the import runs on the
+    other core while the command loads the problem and solves it."""
+
+    def __init__(self) -> None:
+        import multiprocessing
+
+        context = multiprocessing.get_context("fork")
+        self._connection, theirs = context.Pipe()
+        self._process = context.Process(target=_serve, args=(theirs, self._connection, os.getpid()))
+        self._process.start()
+        theirs.close()
+
+    def draw(self, jobs: Jobs) -> list[Path]:
+        self._connection.send(jobs)
+        try:
+            message = self._connection.recv()
+        except EOFError:
+            raise RuntimeError("the figure process died before it drew the figures") from None
+        if message[0] == "error":
+            raise message[1]
+        return message[1]
+
+    def close(self, abandon: bool = False) -> None:
+        """Ends the worker: at once if `abandon` (the command failed; figures it is drawing
+        are of no use), else when it has drawn what it was given."""
+        if abandon:
+            self._process.terminate()
+        with contextlib.suppress(OSError):  # (a worker that died has closed its end)
+            self._connection.send(None)
+        self._connection.close()
+        self._process.join()
+
+
+def _serve(connection, parents_end, parent: int) -> None:
+    die_with_parent(parent)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    parents_end.close()  # else this process keeps the pipe open and never reads its end
+    _figure_class()
+    while True:
+        try:
+            jobs = connection.recv()
+        except EOFError:  # the parent is gone
+            return
+        if jobs is None:
+            return
+        try:
+            message = ("ok", _draw_here(jobs))
+        except BaseException as error:  # the parent re-raises it
+            message = ("error", error)
+        try:
+            _answer(connection, message)
+        except OSError:  # the parent is gone
+            return
+
+
+def _answer(connection, message: tuple) -> None:
+    try:
+        connection.send(message)
+    except OSError:
+        raise
+    except Exception:  # an error that does not pickle: its text, then
+        connection.send(("error", RuntimeError(f"a figure failed: {message[1]!r}")))
+
+
+_WORKER: list[FigureWorker] = []  # the running worker of `figure_worker`, if any
+
+
+@contextmanager
+def figure_worker() -> Iterator[None]:
+    """Within the block, `draw_all` draws in a `FigureWorker` started on entry (where the
+    platform forks; elsewhere figures are drawn in-process as usual)."""
+    import multiprocessing
+
+    if "fork" not in multiprocessing.get_all_start_methods():
+        yield
+        return
+    worker = FigureWorker()
+    _WORKER.append(worker)
+    failed = True
+    try:
+        yield
+        failed = False
+    finally:
+        _WORKER.remove(worker)
+        worker.close(abandon=failed)
+
+
+def draw_all(jobs: Jobs) -> list[Path]:
+    """Draws several figures, `function(*arguments)` each: in the running `FigureWorker`
+    if there is one, else here. Returns the paths in the order of `jobs`."""
+    if _WORKER:
+        return _WORKER[-1].draw(jobs)
+    return _draw_here(jobs)
+
+
+def _draw_here(jobs: Jobs) -> list[Path]:
+    """The figures two at a time in forked processes where the platform forks (a figure is
+    about 0.2-0.4 s of single-threaded drawing, and the machine has a core to spare)."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
