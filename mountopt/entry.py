@@ -1,17 +1,51 @@
 """The console script: `mountopt --version` answers from here, before click and the CLI load
-(a whole process of it is then little more than Python's own start-up)."""
+(a whole process of it is then little more than Python's own start-up).
+
+A command ends without the interpreter's teardown: once every exit handler has run and the
+output is flushed, the process exits at once instead of freeing every object of casadi,
+numpy and pydantic one by one (about 0.1 s of a `solve`, measured). mypy ends the same way
+(`mypy.util.hard_exit`). Every file is written and closed by then: result sets are renamed
+into place before a command returns.
+"""
 
 from __future__ import annotations
 
+import atexit
+import contextlib
+import os
 import sys
 
 from . import __version__
+
+_STATUS: list[int] = [0]  # the exit status the process ends with
 
 
 def main() -> int | None:
     if sys.argv[1:] == ["--version"]:
         print(f"mountopt, version {__version__}")
         return 0
+    atexit.register(_exit_now)  # registered first, so it runs after every other handler
     from .cli import main as cli
 
-    return cli()
+    try:
+        return cli()
+    except SystemExit as exit_:
+        _STATUS[0] = _status(exit_.code)
+        raise
+    except BaseException:
+        _STATUS[0] = 1  # the interpreter prints the traceback before the handlers run
+        raise
+
+
+def _status(code: object) -> int:
+    """The status `sys.exit(code)` ends a process with (a message's is 1)."""
+    if code is None:
+        return 0
+    return code if isinstance(code, int) else 1
+
+
+def _exit_now() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # a closed pipe (`| head`) or stream
+            stream.flush()
+    os._exit(_STATUS[0])
