@@ -6,12 +6,18 @@ output is flushed, the process exits at once instead of freeing every object of 
 numpy and pydantic one by one (about 0.1 s of a `solve`, measured). mypy ends the same way
 (`mypy.util.hard_exit`). Every file is written and closed by then: result sets are renamed
 into place before a command returns.
+
+The cyclic garbage collector runs less often (its first generation at 200,000 new objects
+instead of 700, as mypy sets it): a command's start-up creates the many objects of its
+imports and the pydantic models, and the collector's passes over them cost about a tenth of
+a `modes` process (measured). Reference counting still frees everything else at once.
 """
 
 from __future__ import annotations
 
 import atexit
 import contextlib
+import gc
 import os
 import sys
 
@@ -24,6 +30,7 @@ def main() -> int | None:
     if sys.argv[1:] == ["--version"]:
         print(f"mountopt, version {__version__}")
         return 0
+    gc.set_threshold(200_000, 30, 30)
     atexit.register(_exit_now)  # registered first, so it runs after every other handler
     from .cli import main as cli
 
