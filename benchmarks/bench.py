@@ -180,8 +180,9 @@ def _paired_target(
 
 
 ABOVE_IMPORTS = (
-    "above the bare imports: mountopt's own modules (its pydantic models, built on first "
-    "validation, and about 90 frozen dataclasses) and the work ({work}); "
+    "above the bare imports: mountopt's own modules (about 80 on this path, 0.2-0.3 s: the "
+    "pydantic models of every criterion's block, about 0.06 s, and about 150 frozen "
+    "dataclasses, about 0.5 ms each to create) and the work ({work}); "
     "`python -X importtime` shows the modules"
 )
 
@@ -219,7 +220,10 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
             imports + " and draws a matplotlib (Agg) figure into a PNG",
             ABOVE_IMPORTS.format(
                 work="reading the file, prepare, a forked solve, the verification, the tables, "
-                "writing five files and the bar chart, larger than the bare one's"
+                "writing four files and two figures (the bar chart and the three-view layout, "
+                "about 0.17 s and 0.32 s of drawing, in parallel), where the bare one draws one "
+                "small bar chart; matplotlib is imported by a figure worker forked at the start, "
+                "on the other core, while the solve runs"
             ),
         ),
         _paired_target(

@@ -444,11 +444,17 @@ def startup(results: dict[str, Any]) -> list[str]:
 
 
 ALTERNATIVE_LABELS = {
-    "system_sx_build (used)": "system function: SX, every element's springs assembled once "
-    "per topology (shared by its variants), a variant's free DOFs sliced out (used)",
-    "system_sx_evaluation_us": "one evaluation of M, K, D, K_s and the elements' maps through "
-    "zero-copy buffers (us, used)",
-    "system_dm_evaluation_us": "the same by a DM call (us)",
+    "system_mapped_build (used)": "system function: one SX function per element kind "
+    "(built from its springs over the 12 coordinates of its two bodies), mapped over the "
+    "elements in MX and added into the free DOFs by constant 0/1 matrices, the element "
+    "functions built too (used)",
+    "element_functions_build": "of which the element functions (oem: two kinds, and the body)",
+    "system_sx_inline_build": "the same inlined into one SX function (what the full-space NLP "
+    "builds on; the cost of an SX assembly of every element)",
+    "system_evaluation_us (used)": "one evaluation of M, K, D, K_s and the elements' maps "
+    "through zero-copy buffers, mapped MX (us, used)",
+    "system_sx_evaluation_us": "the same, the SX function (us)",
+    "system_dm_evaluation_us": "the mapped one by a DM call (us)",
     "element_jacobian_build": "an element's dK/dq by CasADi's jacobian",
     "element_jacobian_cse_build": "the same with common subexpressions merged (cse)",
     "element_jacobian_instructions": "its instructions",
@@ -477,10 +483,11 @@ EARLIER = [
     "table); sqpmethod with eigen-clip convexification: fails at the first QP",
     "zero-copy buffers (`eval_buffer`) against DM arguments in the callbacks: 2 us against about "
     "60 us per call",
-    "the system function as MX, one element Function mapped over the elements and added in by "
-    "constant 0/1 matrices: 1.3 ms to build on oem against 3.3 ms expanded to SX, before the "
-    "merge with the model's rotational springs, attachments, torque rods and frequency-"
-    "dependent elements, which assembles SX once per topology instead",
+    "the system function as one SX assembly of every element's springs over all the bodies' "
+    "coordinates (3 x 6B maps per spring), a variant's free DOFs sliced out: 40-45 ms to build "
+    "on oem (2 ms per element and spring kind), 150 ms on 96 variables; replaced by the mapped "
+    "element functions above. Building SX from Python costs about 25 us per CasADi call "
+    "(a product of two scalars, a vertcat of three), whatever the size",
 ]
 
 

@@ -776,15 +776,30 @@ def build_alternatives(budget: Budget, log: Callable[[str], None]) -> dict[str, 
     prepared = prepare(problem)
     system = prepared.system
 
+    def build_elements() -> list:
+        model.ELEMENT_FUNCTIONS.clear()
+        model.BODY_FUNCTIONS.clear()
+        return [model.element_function(e) for e in problem.elements] + [model.body_function()]
+
     def build_system_function() -> ca.Function:
-        model.ASSEMBLIES.clear()  # cold: the shared SX assembly of every element's springs
+        build_elements()  # cold: the element functions too
         return model._build_function(problem, system.topology)
 
+    def inlined_to_sx() -> ca.Function:
+        p = ca.SX.sym("p", len(system.parameters))
+        return ca.Function("system", [p], function.call([p], True, False))
+
     values = system.parameters.nominal
-    results: dict[str, Any] = {"system_sx_build (used)": _median_ms(build_system_function, runs)}
+    results: dict[str, Any] = {
+        "system_mapped_build (used)": _median_ms(build_system_function, runs),
+        "element_functions_build": _median_ms(build_elements, runs),
+    }
     function = build_system_function()
-    sx_buffer = Buffered(dense(function))
-    results["system_sx_evaluation_us"] = 1e3 * _median_ms(lambda: sx_buffer(values), 200)
+    results["system_sx_inline_build"] = _median_ms(inlined_to_sx, runs)
+    mapped_buffer = Buffered(dense(function))
+    expanded_buffer = Buffered(dense(inlined_to_sx()))
+    results["system_evaluation_us (used)"] = 1e3 * _median_ms(lambda: mapped_buffer(values), 200)
+    results["system_sx_evaluation_us"] = 1e3 * _median_ms(lambda: expanded_buffer(values), 200)
     results["system_dm_evaluation_us"] = 1e3 * _median_ms(lambda: function(values), 200)
 
     def element_jacobian(options: dict) -> ca.Function:
