@@ -48,20 +48,20 @@ mounts:                          # every elastic element: engine mounts and body
   # deg for every mount, whose cosines make u, v, w = X, Y, Z.
   - name: left
     connects: [engine, body]     # two bodies, or a body and ground
-    position: [1092.87959657, -140.2, 282.4]
+    position: [1092.87958949, -140.2, 282.4]
     # CORRECTED (Table 6): ku is printed as 400.00; the bounds 28 < Ku1 < 52 are +-30 % of 40,
     # as every other bound is +-30 % of its table value, so 400 is a typo for 40.
-    stiffness: [28, 208, 163.181546284]    # ku, kv, kw along the mount's local u, v, w axes
+    stiffness: [28, 208, 163.181523725]    # ku, kv, kw along the mount's local u, v, w axes
     orientation: {u: [0, 90, -90], v: [-90, 0, 90], w: [90, -90, 0]}
   - name: right
     connects: [engine, body]
     position: [1973.4, -62.7, 327.6]
-    stiffness: [86.4353342238, 116.2, 91.2006523681]
+    stiffness: [86.4353341097, 116.2, 91.2006564909]
     orientation: {u: [0, 90, -90], v: [-90, 0, 90], w: [90, -90, 0]}
   - name: rear
     connects: [engine, body]
-    position: [1359.5, 164.1, -107.260682792]
-    stiffness: [27.3, 228.8, 153.128951347]
+    position: [1359.5, 164.1, -107.26068378]
+    stiffness: [27.3, 228.8, 153.128936904]
     orientation: {u: [0, 90, -90], v: [-90, 0, 90], w: [90, -90, 0]}
   # Body bushings, Table 5: the same stiffness in X, Y and Z, axes aligned with the vehicle.
   - {name: left_front,  connects: [body, ground], position: [538.80, -748.30, 22.80],  stiffness: [21.2, 21.2, 21.2]}
