@@ -488,6 +488,24 @@ EARLIER = [
     "on oem (2 ms per element and spring kind), 150 ms on 96 variables; replaced by the mapped "
     "element functions above. Building SX from Python costs about 25 us per CasADi call "
     "(a product of two scalars, a vertcat of three), whatever the size",
+    "qpOASES options for the reduced `sqp` (hessian_type posdef or semidef, regularisation "
+    "off): the same iterations and F1, solve times within the machine's noise on oem and at 96 "
+    "variables (oem 7.6-9.9 ms against 9.8-11.3 ms, 96 variables 39-47 ms against 46-59 ms, "
+    "5 runs each); posdef is not even right here (the reflected Hessian can be singular). "
+    "The Schur-complement variant fails",
+    "the reflection of the reduced Hessian (|lambda|, one symmetric eigendecomposition per "
+    "iteration): 96 x 96 by numpy 743 us, SciPy's evr 950 us, evd 795 us; it is never already "
+    "convex on oem or at 96 variables (7 and 12 iterations), so a Cholesky test first would "
+    "only add its 48 us",
+    "the system function inlined to SX after the mapped build: 5 ms more to build on oem, "
+    "16 us less per evaluation (40 against 57 us, the table above), so about 0.4 ms less per "
+    "solve: not worth it cold",
+    "the console script's process: the interpreter's teardown after the exit handlers costs "
+    "about 0.1-0.15 s of a `solve` (11 %, 10 paired runs), and the garbage collector's passes "
+    "during start-up about 13 % of a `modes` (15 paired runs); both are now skipped or rarer. "
+    "A figure worker forked at the start (matplotlib imported on the other core during the "
+    "solve) took the `solve` process from 1.84x to about 1.38x of the bare imports and figure, "
+    "the quick exit to about 1.16x",
 ]
 
 
