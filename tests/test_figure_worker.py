@@ -53,3 +53,15 @@ def test_the_worker_ends_when_its_block_raises(tmp_path):
         worker = plots._WORKER[-1]
         raise RuntimeError("the command failed")
     assert not worker._process.is_alive()
+
+
+def test_figures_are_drawn_here_when_the_worker_has_died(tmp_path):
+    (tmp_path / "here").mkdir()
+    (tmp_path / "after").mkdir()
+    expected = plots.draw_all(_jobs(tmp_path / "here"))
+    with plots.figure_worker():
+        worker = plots._WORKER[-1]
+        worker._process.kill()
+        worker._process.join()
+        drawn = plots.draw_all(_jobs(tmp_path / "after"))
+    assert [p.read_bytes() for p in drawn] == [p.read_bytes() for p in expected]

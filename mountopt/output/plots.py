@@ -54,11 +54,12 @@ class FigureWorker:
         theirs.close()
 
     def draw(self, jobs: Jobs) -> list[Path]:
-        self._connection.send(jobs)
+        """The figures of `jobs`, drawn by the worker; here, if the worker has died."""
         try:
+            self._connection.send(jobs)
             message = self._connection.recv()
-        except EOFError:
-            raise RuntimeError("the figure process died before it drew the figures") from None
+        except (EOFError, OSError):  # killed (out of memory, a signal): the figures still come
+            return _draw_here(jobs)
         if message[0] == "error":
             raise message[1]
         return message[1]
