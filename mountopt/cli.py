@@ -7,6 +7,7 @@ go to stderr, so that with `--json` stdout holds exactly one JSON document.
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 from collections.abc import Iterable
@@ -56,6 +57,20 @@ class _Group(click.Group):
         except WriteError as error:
             click.echo(f"error: {error}", err=True)
             ctx.exit(EXIT_WRITE_FAILED)
+
+
+def _drawing(command):
+    """A command that draws figures runs with a figure worker (`output.plots.figure_worker`):
+    matplotlib loads on the other core while the command reads, analyses or solves."""
+
+    @functools.wraps(command)
+    def with_worker(*args, **kwargs):
+        from .output import plots
+
+        with plots.figure_worker():
+            return command(*args, **kwargs)
+
+    return with_worker
 
 
 def _warn(messages: list[str]) -> None:
@@ -187,6 +202,7 @@ def modes(problem: str, variant: str | None, out: str | None, frame: str, as_jso
 @problem_argument
 @out_option("compare.md, compare.csv and mode_shapes.png (the energy per mode, like Fig. 3)")
 @json_option
+@_drawing
 def compare(problem: str, out: str | None, as_json: bool) -> None:
     """The powertrain modes of every variant side by side, with the reference values.
 
@@ -330,6 +346,7 @@ transcription_option = click.option(
 )
 @verbose_option
 @json_option
+@_drawing
 def solve(
     problem: str,
     solver: str | None,
@@ -364,38 +381,6 @@ def solve(
     anything else (the files are still written, and marked); 2 means bad input; 3 means the
     files could not be written.
     """
-    from .output import plots
-
-    with plots.figure_worker():  # matplotlib loads on the other core meanwhile
-        _solve(
-            problem,
-            solver,
-            transcription,
-            out,
-            local,
-            starts,
-            seed,
-            robust,
-            scheduler,
-            verbose,
-            as_json,
-        )
-
-
-def _solve(
-    problem: str,
-    solver: str | None,
-    transcription: str | None,
-    out: str | None,
-    local: bool,
-    starts: int | None,
-    seed: int | None,
-    robust: str | None,
-    scheduler: str | None,
-    verbose: bool,
-    as_json: bool,
-) -> None:
-    """`solve`'s work (see its help)."""
     from . import optimize, solvers
     from .output import optimization as output
     from .output.files import to_json
@@ -511,6 +496,7 @@ def _search_settings(
 @out_option("pareto.csv and pareto.png")
 @verbose_option
 @json_option
+@_drawing
 def pareto(
     problem: str,
     points: int,
@@ -613,6 +599,7 @@ def _numbers(option: str, value: str) -> list[float]:
 @out_option("sweep.csv and one figure per direction, sweep_<direction>.png (like Figs. 4-6)")
 @scheduler_option
 @json_option
+@_drawing
 def sweep(
     problem: str,
     variant: str | None,
@@ -675,6 +662,7 @@ def sweep(
 @out_option("sensitivity_<method>.csv and its Pareto charts (like Fig. 7)")
 @scheduler_option
 @json_option
+@_drawing
 def sensitivity(
     problem: str,
     variant: str | None,
@@ -755,6 +743,7 @@ def sensitivity(
 )
 @out_option("frf.csv, frf_<body>.png and frf_forces.png (like Fig. 8)")
 @json_option
+@_drawing
 def frf(
     problem: str,
     excitation: str,
@@ -812,6 +801,7 @@ def frf(
     "_db.png and _<powertrain>.png"
 )
 @json_option
+@_drawing
 def isolation(
     problem: str,
     excitation: str,
@@ -895,6 +885,7 @@ def static_command(
 @variant_option
 @out_option("tra.json and layout.png (top, side and front views)")
 @json_option
+@_drawing
 def tra(problem: str, variant: str | None, out: str | None, as_json: bool) -> None:
     """The torque roll axis (TRA), the elastic torque axis (eTRA) and the roll mode.
 
@@ -946,6 +937,7 @@ def tra(problem: str, variant: str | None, out: str | None, as_json: bool) -> No
     "robustness_rates.png"
 )
 @json_option
+@_drawing
 def robustness(
     problem: str,
     design_file: str | None,

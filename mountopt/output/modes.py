@@ -280,16 +280,12 @@ def write_compare(problem: Problem, comparisons: list[VariantModes], out: Path) 
     shapes = compare_mode_shapes(problem)
     if shapes is not None:
         directions, dofs, energies = shapes
-        written.append(
-            plots.mode_shape_chart(
-                f"{problem.name}: kinetic energy of each {problem.powertrain} mode over the "
-                f"{problem.powertrain}'s DOFs, by variant",
-                directions,
-                dofs,
-                energies,
-                out / "mode_shapes.png",
-            )
+        title = (
+            f"{problem.name}: kinetic energy of each {problem.powertrain} mode over the "
+            f"{problem.powertrain}'s DOFs, by variant"
         )
+        arguments = (title, directions, dofs, energies, out / "mode_shapes.png")
+        written += plots.draw_all([(plots.mode_shape_chart, arguments)])
     return written
 
 

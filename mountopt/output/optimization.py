@@ -609,15 +609,16 @@ def write_pareto(front: ParetoFront, problem: Problem, out: Path) -> list[Path]:
     header, rows = pareto_rows(front)
     response = problem.optimization.criterion(BodyResponse) if problem.optimization else None
     excitation = response.excitation.name if response else None
+    chart = (
+        f"{problem.name}\nvariant {front.points[0].variant}: F1-F2 front "
+        f"(epsilon-constraint), excitation '{excitation}'",
+        [p.optimal.decoupling for p in front.points],
+        [p.optimal.body_response_mm for p in front.points],
+        [p.status is Status.OPTIMAL for p in front.points],
+        len(front.points[0].optimal.modes),
+        out / "pareto.png",
+    )
     return [
         write_atomic(out / "pareto.csv", csv_text(header, rows)),
-        plots.pareto_chart(
-            f"{problem.name}\nvariant {front.points[0].variant}: F1-F2 front "
-            f"(epsilon-constraint), excitation '{excitation}'",
-            [p.optimal.decoupling for p in front.points],
-            [p.optimal.body_response_mm for p in front.points],
-            [p.status is Status.OPTIMAL for p in front.points],
-            len(front.points[0].optimal.modes),
-            out / "pareto.png",
-        ),
+        *plots.draw_all([(plots.pareto_chart, chart)]),
     ]

@@ -231,13 +231,10 @@ def layout_panel(
 
 def write_tra(result: TraResult, system: System, out: Path) -> list[Path]:
     panel = layout_panel(f"variant {result.variant}", system, system.parameters.nominal, result)
+    title = f"{result.problem}: layout, torque roll axis and elastic axis of '{result.body}'"
     return [
         write_atomic(out / "tra.json", to_json(tra_document(result))),
-        plots.layout_chart(
-            f"{result.problem}: layout, torque roll axis and elastic axis of '{result.body}'",
-            [panel],
-            out / "layout.png",
-        ),
+        *plots.draw_all([(plots.layout_chart, (title, [panel], out / "layout.png"))]),
     ]
 
 
