@@ -492,7 +492,11 @@ EARLIER = [
     "off): the same iterations and F1, solve times within the machine's noise on oem and at 96 "
     "variables (oem 7.6-9.9 ms against 9.8-11.3 ms, 96 variables 39-47 ms against 46-59 ms, "
     "5 runs each); posdef is not even right here (the reflected Hessian can be singular). "
-    "The Schur-complement variant fails",
+    "The Schur-complement variant fails. DAQP instead of qpOASES (dense dual active set): "
+    "the same status, F1 and iterations on 42 random problems, about 13 % less time, but on a "
+    "flat optimum (three engine DOFs free, a wide band) its QPs fail where the reflected "
+    "Hessian is singular, with its proximal term too (eps_prox 1e-8 to 1e-4), and IPOPT has "
+    "to take over; qpOASES solves it. qrqp: 20-50x slower; proxqp: 1.5-5x slower",
     "the reflection of the reduced Hessian (|lambda|, one symmetric eigendecomposition per "
     "iteration): 96 x 96 by numpy 743 us, SciPy's evr 950 us, evd 795 us; it is never already "
     "convex on oem or at 96 variables (7 and 12 iterations), so a Cholesky test first would "
