@@ -501,8 +501,8 @@ EARLIER = [
     "iteration): 96 x 96 by numpy 743 us, SciPy's evr 950 us, evd 795 us; it is never already "
     "convex on oem or at 96 variables (7 and 12 iterations), so a Cholesky test first would "
     "only add its 48 us",
-    "the system function inlined to SX after the mapped build: 5 ms more to build on oem, "
-    "16 us less per evaluation (40 against 57 us, the table above), so about 0.4 ms less per "
+    "the system function inlined to SX after the mapped build: 4-5 ms more to build on oem, "
+    "4-16 us less per evaluation (the table above, in two runs), so at most 0.4 ms less per "
     "solve: not worth it cold",
     "the console script's process: the interpreter's teardown after the exit handlers costs "
     "about 0.1-0.15 s of a `solve` (11 %, 10 paired runs), and the garbage collector's passes "
