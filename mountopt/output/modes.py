@@ -4,16 +4,18 @@ from __future__ import annotations
 
 from itertools import groupby
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..analysis.modal import ModalResult
 from ..model import System
 from ..problem import Problem
-from ..studies.compare import VariantModes, compare_mode_shapes
 from ..units import to_mm, to_n_per_mm
-from . import plots
 from .elements import resolved_document, resolved_lines
 from .files import csv_text, to_json, write_atomic
 from .tables import markdown_table, optional, text_table
+
+if TYPE_CHECKING:  # `modes` and `check` draw nothing: the figures' modules load in `compare`
+    from ..studies.compare import VariantModes
 
 # --- modes ----------------------------------------------------------------------------------
 
@@ -272,6 +274,9 @@ def comparison_markdown(problem: Problem, comparisons: list[VariantModes]) -> st
 
 
 def write_compare(problem: Problem, comparisons: list[VariantModes], out: Path) -> list[Path]:
+    from ..studies.compare import compare_mode_shapes
+    from . import plots
+
     header, rows = comparison_rows(comparisons)
     written = [
         write_atomic(out / "compare.csv", csv_text(header, rows)),
