@@ -2,10 +2,11 @@
 (a whole process of it is then little more than Python's own start-up).
 
 A command ends without the interpreter's teardown: once every exit handler has run and the
-output is flushed, the process exits at once instead of freeing every object of casadi,
-numpy and pydantic one by one (about 0.1 s of a `solve`, measured). mypy ends the same way
+output is flushed, the process exits at once instead of freeing every object of casadi, numpy
+and pydantic one by one (about 0.1 s of a `solve`, measured). mypy ends the same way
 (`mypy.util.hard_exit`). Every file is written and closed by then: result sets are renamed
-into place before a command returns.
+into place before a command returns. Where something registered an exit handler before the
+command started (coverage, a profiler), the process ends the normal way, so that it runs.
 
 The cyclic garbage collector runs less often (its first generation at 200,000 new objects
 instead of 700, as mypy sets it): a command's start-up creates the many objects of its
@@ -31,7 +32,8 @@ def main() -> int | None:
         print(f"mountopt, version {__version__}")
         return 0
     gc.set_threshold(200_000, 30, 30)
-    atexit.register(_exit_now)  # registered first, so it runs after every other handler
+    if _first_exit_handler():
+        atexit.register(_exit_now)  # the first registered runs last: after every other one
     from .cli import main as cli
 
     try:
@@ -42,6 +44,13 @@ def main() -> int | None:
     except BaseException:
         _STATUS[0] = 1  # the interpreter prints the traceback before the handlers run
         raise
+
+
+def _first_exit_handler() -> bool:
+    """Whether no exit handler is registered yet. Where one is (coverage, a profiler, an
+    embedding program), the process ends the normal way, so that it still runs."""
+    count = getattr(atexit, "_ncallbacks", None)  # CPython's; elsewhere, end normally
+    return count is not None and count() == 0
 
 
 def _status(code: object) -> int:

@@ -218,3 +218,20 @@ def test_version_and_help_load_no_casadi_pydantic_or_numpy(arguments):
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
     assert "HEAVY []" in done.stderr, done.stderr
     assert done.stdout.strip()
+
+
+def test_an_exit_handler_registered_before_the_command_still_runs():
+    """The console script skips the interpreter's teardown only where its own exit handler is
+    the last to run; one registered before it (coverage, a profiler) must still run."""
+    probe = (
+        "import atexit, sys\n"
+        "atexit.register(lambda: print('the earlier handler ran'))\n"
+        f"sys.argv = ['mountopt', 'check', {str(OEM)!r}]\n"
+        "from mountopt.entry import main\n"
+        "sys.exit(main())\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.rstrip().endswith("the earlier handler ran")
