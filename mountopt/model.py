@@ -33,8 +33,10 @@ static analysis K_s.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from operator import attrgetter
 
 import casadi as ca
 import numpy as np
@@ -613,10 +615,10 @@ def element_key(element: Mount | Rod) -> ElementKey:
     return element_kind(element), first == GROUND, second == GROUND
 
 
-class _Recording:
+class _Recording(_Lookup):
     """A `_Lookup` that hands out a fresh symbol for each parameter the expressions read and
     records its role: ("element", suffix) for the element's own, ("cg", end, axis) for a CG of
-    a body it joins."""
+    a body it joins. `symbols` and `roles` are in the order of first reading."""
 
     def __init__(self, element: Mount | Rod) -> None:
         self._prefix = f"mounts.{element.name}."
@@ -626,8 +628,11 @@ class _Recording:
             if body != GROUND
         }
         self.roles: list[tuple[str, ...]] = []
-        self.symbols: list[ca.SX] = []
         self._seen: dict[str, ca.SX] = {}
+
+    @property
+    def symbols(self) -> list[ca.SX]:
+        return list(self._seen.values())
 
     def _role(self, name: str) -> tuple[str, ...]:
         if name.startswith(self._prefix):
@@ -642,11 +647,7 @@ class _Recording:
             role = self._role(name)
             self._seen[name] = ca.SX.sym("_".join(role))
             self.roles.append(role)
-            self.symbols.append(self._seen[name])
         return self._seen[name]
-
-    def vector(self, prefix: str, components: tuple[str, ...]) -> list:
-        return [self[f"{prefix}.{c}"] for c in components]
 
 
 @dataclass(frozen=True)
@@ -678,18 +679,26 @@ def element_function(element: Mount | Rod) -> ElementFunction:
     return ELEMENT_FUNCTIONS.get(element_key(element), lambda: _build_element(element))
 
 
+REAL, IMAGINARY = attrgetter("real"), attrgetter("imag")  # a spring's K' and K''
+
+
+def _summed(springs: Sequence[Spring], size: int, part: Callable[[Spring], ca.SX]) -> ca.SX:
+    """`sum_s A_s' K_s A_s` over the springs, K_s their real or imaginary `part`."""
+    total = ca.SX(size, size)
+    for spring in springs:
+        deflection = spring.deflection
+        total += deflection.T @ part(spring) @ deflection
+    return total
+
+
 def _build_element(element: Mount | Rod) -> ElementFunction:
     lookup = _Recording(element)
     column = {body: 6 * k for k, body in enumerate(element.connects) if body != GROUND}
     size = 12
-    stiffness, damping, static = ca.SX(size, size), ca.SX(size, size), ca.SX(size, size)
-    for spring in element_springs(lookup, element, column, size):
-        deflection = spring.deflection
-        stiffness += deflection.T @ spring.real @ deflection
-        damping += deflection.T @ spring.imag @ deflection
+    springs = element_springs(lookup, element, column, size)
     static_springs = element_springs(lookup, element, column, size, static=True)
-    for spring in static_springs:
-        static += spring.deflection.T @ spring.real @ spring.deflection
+    stiffness, damping = _summed(springs, size, REAL), _summed(springs, size, IMAGINARY)
+    static = _summed(static_springs, size, REAL)
     local_map, static_local = static_local_parts(lookup, element, static_springs[0], size)
     outputs = [stiffness, damping, static, local_map, static_local]
     function = ca.Function(
@@ -742,6 +751,9 @@ def _mapped_over(function: ca.Function, p: ca.MX, indices: np.ndarray) -> list[c
     return list(outputs) if isinstance(outputs, tuple | list) else [outputs]
 
 
+SYSTEM_OUTPUTS = ("M", "K", "D", "Ks", "local_maps", "static_local")
+
+
 def _build_function(problem: Problem, shape: Topology) -> ca.Function:
     """M, K, D, K_s, the local maps and static stiffnesses of a topology as one MX function of
     p: the body and element functions mapped over the bodies and elements."""
@@ -784,11 +796,10 @@ def _build_function(problem: Problem, shape: Topology) -> ca.Function:
         [p],
         [mass, stiffness, damping, static, local_maps, static_local],
         ["p"],
-        ["M", "K", "D", "Ks", "local_maps", "static_local"],
+        list(SYSTEM_OUTPUTS),
     )
 
 
-SYSTEM_OUTPUTS = ("M", "K", "D", "Ks", "local_maps", "static_local")
 OUTPUT_FUNCTIONS: StructureCache[dict[str, ca.Function]] = StructureCache(size=64)
 
 
@@ -850,10 +861,8 @@ def _build_dynamic(problem: Problem, shape: Topology) -> tuple[ca.Function, ca.F
         if isinstance(element, Mount):
             local = local_complex_stiffness(lookup.__getitem__, element.name, dynamics, frequency)
         springs = element_springs(lookup, element, column, size, local)
-        for spring in springs:
-            deflection = spring.deflection
-            real += deflection.T @ spring.real @ deflection
-            imag += deflection.T @ spring.imag @ deflection
+        real += _summed(springs, size, REAL)
+        imag += _summed(springs, size, IMAGINARY)
         force = springs[0]
         elements += [force.first[:, free], force.second[:, free], force.real, force.imag]
     stiffness = ca.Function(

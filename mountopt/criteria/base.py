@@ -35,7 +35,7 @@ from ..problem import DIRECTIONS
 
 if TYPE_CHECKING:
     from ..design import DesignSpace
-    from ..model import System
+    from ..model import SymbolicOutputs, System
     from ..problem import (
         Body,
         DesignVariable,
@@ -178,7 +178,7 @@ class SymbolicModel:
 
     design: Symbolic  # the normalized design variables, in [0, 1]
     p: Symbolic  # every model parameter, as an expression of the design and the data
-    system: Any  # the system's outputs by name (`model.SYSTEM_OUTPUTS`), built when read
+    system: SymbolicOutputs  # the system's outputs by name (`model.SYSTEM_OUTPUTS`)
     frequencies: Symbolic  # (m,) Hz, one per tracked direction
     shapes: Symbolic  # (n, m) mass-normalized mode shapes
     energy: Symbolic  # (m,) each tracked mode's energy fraction in its tracked DOF
