@@ -330,17 +330,13 @@ def isolated(
     function: Callable,
     *args: Any,
     stdout_to: int | None = None,
-    meanwhile: Callable[[], Any] | None = None,
 ) -> Any:
     """Runs `function(*args)` in a forked child, so that a crashing plugin cannot take the
     caller down. Exceptions from the child are re-raised; a dead child raises SolverCrash.
-    `stdout_to` is a file descriptor that takes the child's stdout (solvers print there).
-    `meanwhile` runs in the parent while the child works (on the other core)."""
+    `stdout_to` is a file descriptor that takes the child's stdout (solvers print there)."""
     import multiprocessing  # here, not at start-up: `modes` and `check` never fork a solver
 
     if "fork" not in multiprocessing.get_all_start_methods():
-        if meanwhile is not None:
-            meanwhile()
         return function(*args)
     context = multiprocessing.get_context("fork")
     receiver, sender = context.Pipe(duplex=False)
@@ -350,8 +346,6 @@ def isolated(
     child.start()
     sender.close()
     try:
-        if meanwhile is not None:
-            meanwhile()
         message = receiver.recv()
     except EOFError:
         message = None

@@ -4,6 +4,7 @@ figures, reruns, units, error paths and overclaiming. Each test failed before it
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import zipfile
@@ -177,11 +178,9 @@ def test_a_bad_body_named_like_a_model_class_is_named_in_full(tmp_path):
     assert "bodies.DriveIn.mass:" in result.stderr
 
 
-def test_without_fork_the_meanwhile_work_still_runs(monkeypatch):
+def test_without_fork_the_job_runs_in_this_process(monkeypatch):
     monkeypatch.setattr("multiprocessing.get_all_start_methods", lambda: ["spawn"])
-    done = []
-    assert solvers.isolated(sum, [1, 2], meanwhile=lambda: done.append(True)) == 3
-    assert done == [True]
+    assert solvers.isolated(os.getpid) == os.getpid()
 
 
 def test_a_study_names_its_parameter_and_the_cli_its_flag(oem):

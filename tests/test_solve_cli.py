@@ -204,10 +204,8 @@ def test_a_crashing_solver_process_is_reported_not_fatal():
     assert solvers.isolated(sum, [1, 2, 3]) == 6
 
 
-def test_the_parent_works_meanwhile_while_the_child_solves():
-    parent, done = os.getpid(), []
-    child = solvers.isolated(os.getpid, meanwhile=lambda: done.append(os.getpid()))
-    assert child != parent and done == [parent]
+def test_the_solve_runs_in_a_child_process():
+    assert solvers.isolated(os.getpid) != os.getpid()
 
 
 def test_pareto_writes_the_front(tmp_path):
