@@ -101,6 +101,9 @@ def _ratio_target(
     }
 
 
+COLD_BOUND = ("the cold prepare (CasADi's builds of the system and the criteria)", "prepare")
+
+
 def _split(run: dict[str, Any]) -> str:
     """Where a mountopt run's time goes (ms): prepare, solver creation, the solver call (its
     own work, the rest in our functions), and the warm start and verification."""
@@ -116,8 +119,15 @@ def _split(run: dict[str, Any]) -> str:
 
 
 def _peer_target(
-    ours: dict[str, Any], peer: dict[str, Any], threshold: float, name: str, what: str
+    ours: dict[str, Any],
+    peer: dict[str, Any],
+    threshold: float,
+    name: str,
+    what: str,
+    bound: tuple[str, str],
 ) -> dict[str, Any]:
+    """`bound`: the part of our run (its label, its key in the time split) to set against the
+    time the target allows."""
     ratio = peer["time"]["median"] / ours["time"]["median"]
     good = _as_good(ours, peer)
     return {
@@ -128,7 +138,9 @@ def _peer_target(
         f"{1000 * peer['time']['median']:.1f} ms); F1 {ours['F1']:.7f} vs {peer['F1']:.7f}",
         "value": ratio,
         "objective_as_good": good,
-        "note": _split(ours) + f"; the peer: {peer['iterations']} iterations",
+        "note": _split(ours)
+        + f"; the peer: {peer['iterations']} iterations"
+        + _budget(peer, threshold, bound[0], 1000 * ours[bound[1]]["median"]),
         "met": bool(ratio >= threshold and good),
     }
 
@@ -156,6 +168,7 @@ def _large_target(rows: list[dict[str, Any]], exponents: dict[str, float | None]
         TARGET_PEER_LARGE_COLD,
         "large_cold_vs_peer",
         f"{row['design_variables']} variables ({mounts} mounts, {row['dof']} DOF), cold",
+        COLD_BOUND,
     )
     target["growth_exponents"] = exponents
     target["note"] += f". Growth exponents b of time ~ n^b over the {row['dof']}-DOF rows: {shown}"
@@ -180,11 +193,38 @@ def _paired_target(
 
 
 ABOVE_IMPORTS = (
-    "above the bare imports: mountopt's own modules (about 80 on this path, 0.2-0.3 s: the "
-    "pydantic models of every criterion's block, about 0.06 s, and about 150 frozen "
-    "dataclasses, about 0.5 ms each to create) and the work ({work}); "
-    "`python -X importtime` shows the modules"
+    "above the bare imports: mountopt's own modules (about 60 on this path, about 0.17 s, "
+    "measured apart: creating about 150 frozen dataclasses, about 100 of them ours, takes "
+    "about 75 ms of it, because Python 3.11 compiles each generated method on its own, about "
+    "0.5 ms a class; the 43 pydantic models of the file's blocks about 15 ms) and the work "
+    "({work}); `python -X importtime` shows the modules"
 )
+
+
+def _libraries_floor(startup: dict[str, Any], threshold: float) -> str:
+    """What the libraries alone cost once put to use, against the same bare imports."""
+    paired = startup.get("libraries_vs_imports")
+    if paired is None:
+        return ""
+    ratio = paired["ratio"]["median"]
+    verdict = (
+        "so no command that validates with pydantic and prints with tabulate could pass"
+        if ratio >= threshold
+        else f"which leaves {threshold - ratio:.2f}x of the bare imports for mountopt itself"
+    )
+    return (
+        f". The floor: the same `python -c` that also puts those libraries to use as `modes` "
+        f"does (one pydantic model validated, which loads pydantic's schema machinery and "
+        f"scans the installed packages for plugins; one tabulate table, whose import reads "
+        f"the package metadata) takes {ratio:.2f}x of the bare imports (median of paired "
+        f"runs, {paired['ratio']['minimum']:.2f}-{paired['ratio']['maximum']:.2f}), {verdict}"
+    )
+
+
+def _budget(peer: dict[str, Any], threshold: float, part: str, part_ms: float) -> str:
+    """The time the target allows against a part of ours that no build could skip."""
+    allowed = 1000 * peer["time"]["median"] / threshold
+    return f"; the target allows {allowed:.1f} ms, and {part} alone takes {part_ms:.1f} ms"
 
 
 def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
@@ -203,6 +243,7 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
             TARGET_PEER_COLD,
             "cold_vs_peer",
             "oem.yaml, cold (build + solve)",
+            COLD_BOUND,
         ),
         _peer_target(
             methods["mountopt_cached"],
@@ -210,6 +251,7 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
             TARGET_PEER_CACHED,
             "cached_vs_peer",
             "oem.yaml, solver cached",
+            ("the solver call", "solver_call"),
         ),
         _large_target(document["scaling"], document["growth"]),
         _paired_target(
@@ -232,7 +274,8 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
             "modes_process_vs_imports",
             "`mountopt modes problems/oem.yaml`",
             imports,
-            ABOVE_IMPORTS.format(work="reading and validating the file, the analysis, the table"),
+            ABOVE_IMPORTS.format(work="reading and validating the file, the analysis, the table")
+            + _libraries_floor(startup, TARGET_MODES_TO_IMPORTS),
         ),
         {
             "name": "version_process",

@@ -436,7 +436,10 @@ def startup(results: dict[str, Any]) -> list[str]:
         "first (uncounted: it writes Python's bytecode caches, as an installed package has "
         "them). Paired commands run in turn, A B A B ..., and the ratio is taken pair by pair; "
         "the bare processes import what the command needs (casadi, pydantic, yaml, click; for "
-        "`solve` also matplotlib, drawing a small Agg figure into a PNG).",
+        "`solve` also matplotlib, drawing a small Agg figure into a PNG). `libraries_in_use` "
+        "imports the same and puts them to use as `modes` does, and no more: one pydantic "
+        "model validated, one tabulate table (the floor of any command that validates its "
+        "file with pydantic and prints with tabulate).",
         "",
         *table(["command", "wall time (s)", "runs", "exit codes", "paired ratio"], rows),
         "",

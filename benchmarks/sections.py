@@ -692,6 +692,13 @@ FIGURE = (
     "; import io; from matplotlib.figure import Figure; figure = Figure(); "
     "figure.subplots().bar([0, 1], [1, 2]); figure.savefig(io.BytesIO(), format='png')"
 )
+# The same libraries put to use as `modes` uses them, and no more: `import pydantic` alone
+# loads little, its schema machinery (and its scan of the installed packages for plugins)
+# comes with the first model; tabulate reads its version from the package metadata.
+LIBRARIES_IN_USE = (
+    "; import tabulate; Model = pydantic.create_model('Model', x=(float, ...)); "
+    "Model.model_validate({'x': 1.0}); tabulate.tabulate([[1.0, 2.0]], headers=['a', 'b'])"
+)
 
 
 def startup(budget: Budget, environment: dict[str, str], log: Callable[[str], None]) -> dict:
@@ -719,6 +726,10 @@ def startup(budget: Budget, environment: dict[str, str], log: Callable[[str], No
             },
             "modes_vs_imports": {
                 "modes": [script, "modes", problem],
+                "imports": [python, "-c", IMPORTS],
+            },
+            "libraries_vs_imports": {
+                "libraries_in_use": [python, "-c", IMPORTS + LIBRARIES_IN_USE],
                 "imports": [python, "-c", IMPORTS],
             },
             "frf_vs_compare": {

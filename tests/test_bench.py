@@ -103,7 +103,11 @@ def test_the_quick_benchmark_writes_json_with_every_section(quick_run):
     assert methods["mountopt_cached"]["status"] == "optimal"
     row = document["scaling"][0]
     assert {"dof", "mounts", "mountopt", "mountopt_cached", "analytic_peer", "slsqp_fd"} <= set(row)
-    assert {"version", "solve_vs_imports", "modes_vs_imports"} <= set(document["startup"])
+    assert {"version", "solve_vs_imports", "modes_vs_imports", "libraries_vs_imports"} <= set(
+        document["startup"]
+    )
+    modes = next(t for t in document["targets"] if t["name"] == "modes_process_vs_imports")
+    assert "The floor:" in modes["note"]
     search = document["search"]
     assert {"problems", "rows", "summary", "oem"} <= set(search)
     assert {"default@all", "single@all", "starts_16@all", "evolution@all"} <= set(search["summary"])
