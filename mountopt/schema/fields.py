@@ -3,7 +3,6 @@ is wrong, and a strict base model that refuses unknown keys and suggests the lik
 
 from __future__ import annotations
 
-import difflib
 import math
 import re
 from typing import Annotated, Any, Literal
@@ -176,6 +175,8 @@ class StrictModel(BaseModel):
             allowed = list(cls.model_fields)
             for key in data:
                 if key not in allowed:
+                    import difflib  # only for a message: not on every command's start
+
                     close = difflib.get_close_matches(str(key)[:100], allowed, n=1)
                     hint = f" (did you mean '{close[0]}'?)" if close else ""
                     raise ValueError(
