@@ -227,6 +227,21 @@ def _budget(peer: dict[str, Any], threshold: float, part: str, part_ms: float) -
     return f"; the target allows {allowed:.1f} ms, and {part} alone takes {part_ms:.1f} ms"
 
 
+def _with_cached_bound(
+    target: dict[str, Any], cached: dict[str, Any], peer: dict[str, Any], threshold: float
+) -> dict[str, Any]:
+    """A cold run is a cached one plus the build: where the cached run alone takes longer
+    than the cold target allows, no build, however cheap, meets it."""
+    allowed, cached_s = peer["time"]["median"] / threshold, cached["time"]["median"]
+    if cached_s > allowed:
+        target["note"] += (
+            f"; even the cached run, which reuses every build of the structure, takes "
+            f"{1000 * cached_s:.1f} ms, so a cheaper build alone cannot meet this target: the "
+            "solve and verification would have to be faster too"
+        )
+    return target
+
+
 def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
     methods = document["same_problem"]["methods"]
     batch_rate = document["batch"]["batch_per_s"]
@@ -237,13 +252,18 @@ def evaluate_targets(document: dict[str, Any]) -> list[dict[str, Any]]:
     version_s = startup["version"]["time"]["median"]
     imports = "a bare `python -c` that imports casadi, pydantic, yaml and click"
     return [
-        _peer_target(
-            methods["mountopt"],
+        _with_cached_bound(
+            _peer_target(
+                methods["mountopt"],
+                methods["analytic_peer"],
+                TARGET_PEER_COLD,
+                "cold_vs_peer",
+                "oem.yaml, cold (build + solve)",
+                COLD_BOUND,
+            ),
+            methods["mountopt_cached"],
             methods["analytic_peer"],
             TARGET_PEER_COLD,
-            "cold_vs_peer",
-            "oem.yaml, cold (build + solve)",
-            COLD_BOUND,
         ),
         _peer_target(
             methods["mountopt_cached"],
