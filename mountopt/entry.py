@@ -28,6 +28,7 @@ _STATUS: list[int] = [0]  # the exit status the process ends with
 
 
 def main() -> int | None:
+    sys.stdout, sys.stderr = _ReaderMayLeave(sys.stdout), _ReaderMayLeave(sys.stderr)
     if sys.argv[1:] == ["--version"]:
         print(f"mountopt, version {__version__}")
         return 0
@@ -44,6 +45,38 @@ def main() -> int | None:
     except BaseException:
         _STATUS[0] = 1  # the interpreter prints the traceback before the handlers run
         raise
+
+
+class _ReaderMayLeave:
+    """A standard stream whose reader may go away (`mountopt solve ... | head`): from then on
+    what is written is discarded, and the command still finishes its work (its result set
+    written) and ends with its own exit status, where click would end it with 1, the status
+    of a failed solve. Python's own advice for a closed pipe: point the descriptor at
+    /dev/null."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            self._discard()
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            self._discard()
+
+    def _discard(self) -> None:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, self._stream.fileno())
+        os.close(devnull)
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
 
 
 def _first_exit_handler() -> bool:

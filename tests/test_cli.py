@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -235,3 +236,25 @@ def test_an_exit_handler_registered_before_the_command_still_runs():
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.rstrip().endswith("the earlier handler ran")
+
+
+def _with_closed_stdout(*arguments: str) -> subprocess.CompletedProcess:
+    """The console script writing into a pipe whose reader has already gone (`| head`)."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        return subprocess.run(
+            [str(MOUNTOPT), *arguments], stdout=write_end, stderr=subprocess.PIPE, timeout=120
+        )
+    finally:
+        os.close(write_end)
+
+
+def test_a_reader_that_leaves_keeps_the_commands_own_exit_status(tmp_path):
+    """`mountopt solve ... | head`: the output is dropped, the result set is still written, and
+    the exit status is the command's (click alone would give 1, a failed solve's)."""
+    solved = _with_closed_stdout("solve", str(OEM), "--local", "--out", str(tmp_path / "oem"))
+    assert solved.returncode == 0, solved.stderr
+    assert b"Traceback" not in solved.stderr
+    assert (tmp_path / "oem" / "solution.json").exists()
+    assert _with_closed_stdout("modes", str(tmp_path / "missing.yaml")).returncode == 2
