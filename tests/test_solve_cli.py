@@ -227,3 +227,10 @@ def test_pareto_without_an_excitation_is_bad_input(tmp_path):
     )
     result = run_cli("pareto", problem, "--out", tmp_path)
     assert result.returncode == 2 and "needs an excitation" in result.stderr
+
+
+def test_an_unknown_solver_given_by_the_flag_names_the_flag(tmp_path):
+    result = run_cli("solve", OEM, "--solver", "nlpql9000", "--local", "--out", tmp_path)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "error: --solver: unknown solver 'nlpql9000'" in result.stderr
+    assert not any(tmp_path.iterdir())

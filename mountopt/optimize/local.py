@@ -255,8 +255,9 @@ def prepare(
     if mode_order:
         settings = replace(settings, mode_order=tuple(mode_order))
     choice = choose_transcription(settings, transcription)
-    if settings.solver.name is not None:
-        solvers.resolve(settings.solver.name, settings.solver.options, "optimization.solver.name")
+    if settings.solver.name is not None:  # the message names the argument, where one is given
+        field = "solver" if solver is not None else "optimization.solver.name"
+        solvers.resolve(settings.solver.name, settings.solver.options, field)
     setup = Setup.build(problem, settings)
     if design is not None:
         at_start = setup.space.parameters(design, setup.system.parameters.nominal)
