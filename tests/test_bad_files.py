@@ -44,6 +44,15 @@ def test_an_alias_inside_a_real_problem_is_refused_with_its_line(tmp_path):
     assert_input_error(run, "anchors and aliases", "(line ")
 
 
+def test_a_misspelt_key_is_placed_on_its_own_line_not_its_mappings(tmp_path):
+    typo = "    stifness: [85, 166, 105]"
+    text = oem_text().replace("    stiffness: [85, 166, 105]", typo, 1)
+    line = text.splitlines().index(typo) + 1
+    assert line > line_of("  - name: right")  # the mapping starts lines above the key
+    run = invoke("check", write(tmp_path, "typo.yaml", text))
+    assert_input_error(run, "mounts[1]: unknown key 'stifness'", f"(line {line})")
+
+
 @pytest.mark.parametrize(
     "text", ["? [a, b]\n: 1\n", "? {a: 1}\n: 1\n", "name: x\nbodies: {? [1, 2]: 3}\n"]
 )

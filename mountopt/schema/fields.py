@@ -8,12 +8,14 @@ import re
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic_core import PydanticCustomError
 
 from .. import limits
 from ..io.yaml import shown, type_name
 from ..limits import Domain
 from ..rotations import SEQUENCES
 
+UNKNOWN_KEY = "unknown_key"  # its error's context holds the key: its line is the key's own
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_-]*$")
 
 
@@ -179,7 +181,14 @@ class StrictModel(BaseModel):
 
                     close = difflib.get_close_matches(str(key)[:100], allowed, n=1)
                     hint = f" (did you mean '{close[0]}'?)" if close else ""
-                    raise ValueError(
-                        f"unknown key {shown(key)}{hint}; allowed keys: {', '.join(allowed)}"
+                    raise PydanticCustomError(
+                        UNKNOWN_KEY,
+                        "unknown key {shown}{hint}; allowed keys: {allowed}",
+                        {
+                            "key": key,
+                            "shown": shown(key),
+                            "hint": hint,
+                            "allowed": ", ".join(allowed),
+                        },
                     )
         return data

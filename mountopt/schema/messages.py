@@ -9,6 +9,7 @@ from pydantic import ValidationError
 
 from ..errors import field_message
 from ..io.yaml import Document, shown, type_name
+from .fields import UNKNOWN_KEY
 
 
 def format_path(location: tuple) -> str:
@@ -21,9 +22,12 @@ def format_path(location: tuple) -> str:
     return text
 
 
-def located(document: Document | None, location: tuple, message: str) -> str:
-    """`path: message (line N)`, with the line of the field or of its nearest parent."""
-    line = document.line(location) if document is not None else None
+def located(
+    document: Document | None, location: tuple, message: str, line_at: tuple | None = None
+) -> str:
+    """`path: message (line N)`, with the line of the field (or of `line_at`, an unknown key's
+    own path) or of its nearest parent."""
+    line = None if document is None else document.line(location if line_at is None else line_at)
     if line is not None:
         message = f"{message} (line {line})"
     return field_message(format_path(location), message)
@@ -78,5 +82,6 @@ def validation_messages(
         if location in seen:
             continue
         seen.add(location)
-        messages.append(located(document, location, _message(item)))
+        line_at = (*location, item["ctx"]["key"]) if item["type"] == UNKNOWN_KEY else location
+        messages.append(located(document, location, _message(item), line_at))
     return messages
