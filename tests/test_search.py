@@ -184,3 +184,22 @@ def test_the_file_search_block_sets_the_defaults(tmp_path):
     assert (settings.screen, settings.starts) == (256, 2)
     document = json.loads(run_cli("solve", problem, "--out", tmp_path, "--json").stdout)
     assert document["search"]["screened"] == 256 and document["search"]["starts"] <= 2
+
+
+def _summary(results: tuple[float, ...], chosen_f1: float):
+    from mountopt.optimize.multistart import LocalOptimum, SearchSummary
+
+    best = LocalOptimum(0.5, chosen_f1, 2, ("x", "y"), 1)
+    other = LocalOptimum(0.7, min(results), 1, ("y", "x"), 2)
+    return SearchSummary(SearchSettings(), 64, len(results), results, (best, other), Stop.STARTS)
+
+
+def test_the_search_says_when_the_chosen_optimum_is_not_the_least_f1():
+    """With a weighted objective the best optimum need not have the least F1: the summary
+    must not leave a reader thinking the search dropped its best start."""
+    from mountopt.output.optimization import search_lines
+
+    weighted = " ".join(search_lines(_summary((0.31, 0.64), chosen_f1=0.64)))
+    assert "the chosen optimum's F1 is 0.640000" in weighted
+    alone = " ".join(search_lines(_summary((0.31, 0.64), chosen_f1=0.31)))
+    assert "chosen optimum" not in alone

@@ -67,6 +67,12 @@ def search_lines(search: SearchSummary | None) -> list[str]:
             f"  F1 at the starts' optima: best {best:.6f}, median {median:.6f}, worst "
             f"{worst:.6f}; {search.distinct_optima} distinct"
         )
+        chosen = search.optima[0].decoupling if search.optima else best
+        if chosen > best + 1e-9 * max(1.0, abs(best)):  # another term of the objective won
+            lines[-1] += (
+                f"; the chosen optimum's F1 is {chosen:.6f}: the search ranks the optima by the "
+                "whole objective, not by F1 alone"
+            )
     lines.append(
         f"  {search.screened} designs screened (Latin hypercube, seed {search.settings.seed}); "
         "the best found, not proven the best: another start may find a better design"
