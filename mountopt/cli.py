@@ -174,9 +174,11 @@ def main() -> None:
 def modes(problem: str, variant: str | None, out: str | None, frame: str, as_json: bool) -> None:
     """Natural frequencies, mode shapes and decoupling rates of one variant.
 
-    Lists every mode in frequency order with its dominant DOF, its decoupling rate (the
-    kinetic-energy fraction in that DOF) and how its kinetic energy is distributed over all
-    free DOFs, in percent; with --frame, the powertrain's rotations in that frame.
+    Lists every mode in frequency order with its label (the DOF the assignment rule gives
+    it; where another DOF holds more of its energy, that dominant DOF too), its decoupling
+    rate (the kinetic-energy fraction in the labelled DOF) and how its kinetic energy is
+    distributed over all free DOFs, in percent; with --frame, the powertrain's rotations in
+    that frame.
     """
     from .analysis.frames import dof_transform
     from .analysis.modal import analyse

@@ -258,3 +258,30 @@ def test_a_reader_that_leaves_keeps_the_commands_own_exit_status(tmp_path):
     assert b"Traceback" not in solved.stderr
     assert (tmp_path / "oem" / "solution.json").exists()
     assert _with_closed_stdout("modes", str(tmp_path / "missing.yaml")).returncode == 2
+
+
+def test_compare_names_the_dominant_dof_where_it_is_not_the_label(tmp_path):
+    """NVHteam's 123 kg engine: its ry-labelled mode holds more energy in rz (as `modes`
+    shows); compare says so beside the labels, the label's own rate unchanged."""
+    problem = OEM.parent / "nvhteam_123kg.yaml"
+    modes = json.loads(run_cli("modes", problem, "--json").stdout)["modes"]
+    ry = next(m for m in modes if m["direction"] == "ry")
+    assert ry["dominant"] == "engine.rz" and ry["energy"]["engine.rz"] > ry["decoupling"]
+    result = run_cli("compare", problem, "--out", tmp_path)
+    assert result.returncode == 0, result.stderr
+    share = 100 * ry["energy"]["engine.rz"]
+    assert f"ry (6dof): engine.rz {share:.1f} %" in result.stdout
+    document = json.loads(run_cli("compare", problem, "--json", "--out", tmp_path).stdout)
+    compared = {m["direction"]: m for m in document["variants"][0]["modes"]}
+    assert compared["ry"]["dominant"] == "engine.rz"
+    assert compared["x"]["dominant"] == "engine.x"
+    assert compared["ry"]["decoupling"] == pytest.approx(ry["decoupling"])
+
+
+def test_a_group_title_wider_than_its_columns_widens_them_instead_of_being_cut():
+    from mountopt.output.tables import text_table
+
+    lines = text_table(["mode", "f (Hz)"], [["x", "9.4101"]], [("", 1), ("6dof (6 DOF)", 1)])
+    title, header, rule, row = lines.splitlines()
+    assert title.strip() == "6dof (6 DOF)"
+    assert len(rule) >= len(title) and row.endswith("9.4101") and header.endswith("f (Hz)")

@@ -147,6 +147,7 @@ def comparison_document(problem: Problem, comparisons: list[VariantModes]) -> di
                         "reference_frequency_hz": m.reference_frequency_hz,
                         "reference_decoupling": m.reference_decoupling,
                         "frequency_deviation": m.frequency_deviation,
+                        "dominant": m.dominant,
                     }
                     for m in c.modes
                 ],
@@ -167,6 +168,7 @@ def comparison_rows(comparisons: list[VariantModes]) -> tuple[list[str], list[li
         "deviation",
         "decoupling",
         "reference_decoupling",
+        "dominant",
     ]
     rows = [
         [
@@ -179,6 +181,7 @@ def comparison_rows(comparisons: list[VariantModes]) -> tuple[list[str], list[li
             m.frequency_deviation,
             m.decoupling,
             m.reference_decoupling,
+            m.dominant,
         ]
         for c in comparisons
         for m in c.modes
@@ -240,7 +243,20 @@ def format_comparison(problem: Problem, comparisons: list[VariantModes]) -> str:
     lines += [_comparison_table(comparisons, reference, frequency=True), ""]
     lines.append("Decoupling rate (%)" + ("; diff in percentage points" if reference else ""))
     lines.append(_comparison_table(comparisons, reference, frequency=False))
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + _dominant_notes(problem, comparisons)) + "\n"
+
+
+def _dominant_notes(problem: Problem, comparisons: list[VariantModes]) -> list[str]:
+    """Where a mode's largest energy share is not its label's DOF, that DOF and its share."""
+    notes = [
+        f"{m.direction} ({c.variant}): {m.dominant} {100 * m.dominant_share:.1f} %"
+        for c in comparisons
+        for m in c.modes
+        if m.dominant != f"{problem.powertrain}.{m.direction}"
+    ]
+    if not notes:
+        return []
+    return ["", "Dominant DOF where it is not the mode's label: " + "; ".join(notes) + "."]
 
 
 def comparison_markdown(problem: Problem, comparisons: list[VariantModes]) -> str:
@@ -270,7 +286,8 @@ def comparison_markdown(problem: Problem, comparisons: list[VariantModes]) -> st
         else "Frequencies in Hz, decoupling rates in %."
     )
     title = f"# {problem.name}: the {problem.powertrain} modes of every variant"
-    return "\n".join([title, "", note, "", markdown_table(header, rows)]) + "\n"
+    lines = [title, "", note, "", markdown_table(header, rows)]
+    return "\n".join(lines + _dominant_notes(problem, comparisons)) + "\n"
 
 
 def write_compare(problem: Problem, comparisons: list[VariantModes], out: Path) -> list[Path]:

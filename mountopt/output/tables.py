@@ -16,27 +16,52 @@ def text_table(
     """A plain-text table: a header, a rule, then the rows, right-aligned. `groups` puts a
     line above the header, each (title, columns) centred over its columns."""
     align = ["left"] + ["right"] * (len(header) - 1)
-    table = tabulate(
-        rows, headers=list(header), tablefmt="simple", disable_numparse=True, colalign=align
-    )
-    lines = table.splitlines()
+    header = list(header)
+    while True:
+        table = tabulate(
+            rows, headers=header, tablefmt="simple", disable_numparse=True, colalign=align
+        )
+        lines = table.splitlines()
+        widened = _widened(header, _spans(lines[1]), groups)
+        if widened == header:
+            break
+        header = widened  # a title wider than its columns widens their last one
     if groups:
-        lines.insert(0, _group_line(lines[1], groups))
+        lines.insert(0, _group_line(_spans(lines[1]), groups))
     return "\n".join(line.rstrip() for line in lines)
 
 
-def _group_line(rule: str, groups: Sequence[tuple[str, int]]) -> str:
-    """Titles centred over runs of columns, read from the rule line's dashes."""
+def _spans(rule: str) -> list[tuple[int, int]]:
+    """Each column's (start, end), read from the rule line's dashes."""
     spans, start = [], 0
     for run in rule.split(" "):
         if run:
             spans.append((start, start + len(run)))
         start += len(run) + 1
+    return spans
+
+
+def _widened(
+    header: list[str], spans: list[tuple[int, int]], groups: Sequence[tuple[str, int]]
+) -> list[str]:
+    """The header with the last column of each group whose title does not fit padded."""
+    widened, column = list(header), 0
+    for title, count in groups:
+        last = column + count - 1
+        missing = len(title) - (spans[last][1] - spans[column][0])
+        if missing > 0:
+            widened[last] = " " * missing + widened[last]
+        column += count
+    return widened
+
+
+def _group_line(spans: list[tuple[int, int]], groups: Sequence[tuple[str, int]]) -> str:
+    """Titles centred over runs of columns."""
     line, column = "", 0
     for title, count in groups:
         first, last = spans[column], spans[column + count - 1]
         width = last[1] - first[0]
-        line = line.ljust(first[0]) + (title[:width].center(width) if title else " " * width)
+        line = line.ljust(first[0]) + (title.center(width) if title else " " * width)
         column += count
     return line.rstrip()
 

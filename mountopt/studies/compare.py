@@ -20,6 +20,8 @@ class ComparedMode:
     decoupling: float
     reference_frequency_hz: float | None
     reference_decoupling: float | None
+    dominant: str = ""  # the DOF with the largest energy fraction, "body.direction"
+    dominant_share: float = 0.0  # its energy fraction
 
     @property
     def frequency_deviation(self) -> float | None:
@@ -45,6 +47,7 @@ def compare_variants(problem: Problem) -> list[VariantModes]:
             continue  # nothing to compare: the powertrain is held
         system = build_system(problem, variant)
         reference = problem.reference.get(variant.name)
+        result = analyse(system)
         modes = tuple(
             ComparedMode(
                 direction=tracked.direction,
@@ -57,8 +60,12 @@ def compare_variants(problem: Problem) -> list[VariantModes]:
                 reference_decoupling=reference.decoupling.get(tracked.direction)
                 if reference
                 else None,
+                dominant=result.dof_labels[int(result.dominant[tracked.mode_index])],
+                dominant_share=float(
+                    result.energy[result.dominant[tracked.mode_index], tracked.mode_index]
+                ),
             )
-            for tracked in body_modes(analyse(system), problem.powertrain)
+            for tracked in body_modes(result, problem.powertrain)
         )
         comparisons.append(VariantModes(variant.name, system.size, modes))
     if not comparisons:
