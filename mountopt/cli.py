@@ -122,7 +122,7 @@ scheduler_option = click.option(
     "--scheduler",
     help="Run the batch work on a dask.distributed cluster: `local:N` starts N worker "
     "processes on this machine, any other value is a scheduler's address "
-    "(tcp://host:8786). Same seed, same results as without it. Needs "
+    "(tcp://host:8786). The results are the same as without it. Needs "
     "pip install 'mountopt[distributed]'.",
 )
 
@@ -307,8 +307,9 @@ transcription_option = click.option(
     "--solver",
     help="sqp (the default with the reduced transcription: SQP with the exact Hessian), ipopt "
     "(the full one's default), sqpmethod (SQP with a BFGS Hessian, the NLPQL analogue), "
-    "sqpmethod-exact, or any CasADi nlpsol plugin such as uno or blocksqp (these need "
-    "--transcription full). Overrides the file's optimization.solver.name.",
+    "sqpmethod-exact, or any CasADi nlpsol plugin such as uno or blocksqp (these take the "
+    "full transcription, chosen for them unless --transcription reduced asks otherwise). "
+    "Overrides the file's optimization.solver.name.",
 )
 @transcription_option
 @out_option(

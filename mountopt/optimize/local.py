@@ -164,7 +164,8 @@ def _refusals(choice: Choice, settings: Optimization, setup: Setup | None) -> li
     plugin, _ = solvers.resolve(name, settings.solver.options, "optimization.solver.name")
     reasons = []
     if not reduced.supported(plugin):
-        runs = ", ".join(reduced.PLUGIN_OPTIONS)
+        presets = [k for k, preset in solvers.PRESETS.items() if reduced.supported(preset.plugin)]
+        runs = ", ".join(dict.fromkeys([*presets, *reduced.PLUGIN_OPTIONS]))
         reasons.append(f"optimization.solver.name: {name} (it runs with {runs})")
     if setup is not None:
         reasons += reduced.unsupported(setup, settings.criteria)

@@ -43,7 +43,7 @@ def sweep_document(result) -> dict:
 def format_sweep(result) -> str:
     lines = [
         f"{result.problem}, variant {result.variant}: f / f nominal of the "
-        "tracked modes, at the largest and smallest factor",
+        "tracked modes, at the smallest and largest factor",
         "",
     ]
     low, high = int(np.argmin(result.factors)), int(np.argmax(result.factors))
