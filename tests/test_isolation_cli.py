@@ -220,7 +220,7 @@ BAD = {
     ),
     "modal frequency": (
         lambda d: d.update(modal_frequency_hz=0),
-        "modal_frequency_hz: Input should be greater than 0",
+        "modal_frequency_hz: must be greater than 0, got 0",
     ),
     "F2 at a speed range": (
         _objective(objective={"body_response": {"weight": 1, "excitation": "idle_to_drive"}}),

@@ -325,7 +325,7 @@ BAD = {
         "",
         "{weight: 1.0, weights: {rz: -2}}",
         (),
-        "optimization.objective.decoupling.weights.rz: Input should be greater than or equal to 0",
+        "optimization.objective.decoupling.weights.rz: must be at least 0, got -2",
     ),
     "an unknown mount": (
         "    stiffness_ratios: [{mount: lefty, ratio: u/w, lower: 0.5}]\n",

@@ -69,7 +69,7 @@ def check_held(system: System, static_stiffness: np.ndarray) -> None:
     if unheld:
         raise InputError(
             [
-                f"variant: the static analysis of variant '{system.variant.name}' needs every "
+                f"mounts: the static analysis of variant '{system.variant.name}' needs every "
                 f"free DOF held by an element; nothing holds {', '.join(unheld)}"
             ]
         )

@@ -67,7 +67,18 @@ def _message(error: dict) -> str:
         return "must not be empty"
     if kind == "less_than_equal" and isinstance(error["ctx"]["le"], int):  # a size limit
         return f"at most {error['ctx']['le']:,} (see the README, Limits), got {shown(value)}"
+    if kind in _BOUND_WORDS:
+        key, words = _BOUND_WORDS[kind]
+        return f"must be {words} {error['ctx'][key]:g}, got {shown(value)}"
     return message.removeprefix("Value error, ")
+
+
+_BOUND_WORDS = {
+    "greater_than": ("gt", "greater than"),
+    "greater_than_equal": ("ge", "at least"),
+    "less_than": ("lt", "less than"),
+    "less_than_equal": ("le", "at most"),
+}
 
 
 def validation_messages(

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BeforeValidator, Discriminator, Field, Tag, create_model
+from pydantic import BeforeValidator, Discriminator, Field, Tag, create_model, model_validator
 
 from .. import limits
 from ..criteria import REGISTRY, Section
@@ -303,6 +303,16 @@ class OrderExcitationIn(StrictModel):
     torque: TorqueIn | None = None
     force: ForceIn | None = None
 
+    @model_validator(mode="after")
+    def _within_the_model(self) -> OrderExcitationIn:
+        highest = self.order * max(self.rpm) / 60.0
+        if highest > limits.FREQUENCY.upper:
+            raise ValueError(
+                f"order {self.order:g} at {max(self.rpm):g} rpm excites {highest:.4g} Hz, "
+                f"above the {limits.FREQUENCY.upper:g} Hz a rigid-body model covers"
+            )
+        return self
+
 
 ExcitationIn = Annotated[
     Annotated[SingleExcitationIn, Tag("SingleExcitationIn")]
@@ -429,7 +439,7 @@ class ProblemIn(StrictModel):
     excitations: dict[Name, ExcitationIn] = Field(default_factory=dict)
     # Frequency-dependent elements: the modes' stiffness at this frequency (Hz); default: at
     # each mode's own frequency.
-    modal_frequency_hz: PositiveNumber | None = None
+    modal_frequency_hz: Frequency | None = None
 
 
 def model_names() -> set[str]:

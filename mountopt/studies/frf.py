@@ -44,6 +44,9 @@ def named_excitation(problem: Problem, name: str):
     return problem.excitations[name]
 
 
+LOWEST_HZ = 1e-3
+
+
 def parse_range(text: str) -> tuple[float, float]:
     try:
         low, high = (float(part) for part in text.split(":"))
@@ -53,6 +56,10 @@ def parse_range(text: str) -> tuple[float, float]:
         raise InputError([f"frequency_range: needs 0 < LOW < HIGH, got {text!r}"])
     if high not in limits.FREQUENCY:
         raise InputError([f"frequency_range: HIGH must be {limits.FREQUENCY.describe()}"])
+    if low < LOWEST_HZ:
+        raise InputError(
+            [f"frequency_range: LOW must be at least {LOWEST_HZ:g} Hz (below, a load is static)"]
+        )
     return low, high
 
 
@@ -126,7 +133,16 @@ def frequency_response(
 
 def _variant_response(problem: Problem, variant: str, excitation, frequencies: np.ndarray):
     system = build_system(problem, variant)
-    q = frequency_responses(system, frequencies, load_vector(system, excitation))
+    try:
+        q = frequency_responses(system, frequencies, load_vector(system, excitation))
+    except np.linalg.LinAlgError:
+        raise InputError(
+            [
+                f"frequency_range: the response of variant '{variant}' is unbounded at a "
+                "frequency of the range, where its dynamic stiffness is singular (an undamped "
+                "mode exactly on a point of the grid, or a DOF that no element holds)"
+            ]
+        ) from None
     bodies = {}
     for body in problem.body_names:
         amplitudes = np.zeros((len(frequencies), 6), complex)

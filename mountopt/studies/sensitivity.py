@@ -17,7 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import limits
-from ..analysis.modal import analyse, batch_analysis, batch_body_modes, body_modes
+from ..analysis.modal import (
+    analyse,
+    batch_analysis,
+    batch_body_modes,
+    body_modes,
+    unheld_directions,
+)
 from ..design import design_space
 from ..errors import InputError
 from ..model import System, build_system
@@ -105,6 +111,14 @@ def local_sensitivity(
 ) -> LocalSensitivity:
     system = tracked_system(problem, variant)
     constant_stiffness(system, "local")
+    unheld = unheld_directions(system)
+    if unheld:  # a zero-frequency mode has no elasticity, and its neighbours' gaps vanish
+        raise InputError(
+            [
+                f"mounts: the local sensitivity of variant '{system.variant.name}' needs every "
+                f"free DOF held by an element; nothing holds {', '.join(unheld)}"
+            ]
+        )
     names = _parameter_names(problem, include_positions)
     indices = [system.parameters.index(n) for n in names]
     result = analyse(system)

@@ -1,0 +1,98 @@
+"""A DOF that no element holds, and other inputs at the edge of what an analysis can take:
+each analysis that cannot run says so (exit 2, the field named, nothing written), and the
+ones that can still run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from builders import edited_oem, setting
+from hardening import assert_input_error, invoke, write
+
+from mountopt.model import build_system
+from mountopt.output.statics import layout_panels
+from mountopt.schema import load_problem
+
+ENGINE_MOUNTS = (0, 1, 2)  # left, right, rear: u along X for each
+
+
+def _no_engine_x(document: dict) -> None:
+    """Every engine mount without its u (X) stiffness: nothing holds the engine along X."""
+    for k in ENGINE_MOUNTS:
+        document["mounts"][k]["stiffness"][0] = 0.0
+    document.pop("optimization")  # its bounds hold the u stiffnesses away from 0
+
+
+@pytest.fixture
+def sliding(tmp_path):
+    return write(tmp_path, "sliding.yaml", edited_oem(_no_engine_x))
+
+
+def test_modes_warn_of_the_free_direction_and_still_run(sliding):
+    run = invoke("modes", sliding, "--variant", "6dof")
+    assert run.exit_code == 0, run.stderr
+    assert "no element holds engine.x" in run.stderr
+
+
+def test_the_tra_of_a_free_direction_is_refused_not_a_crash(sliding, tmp_path):
+    out = tmp_path / "tra"
+    run = invoke("tra", sliding, "--variant", "6dof", "--out", out)
+    assert_input_error(run, "mounts: the eTRA", "nothing holds engine.x")
+    assert not out.exists()
+
+
+def test_the_layout_of_a_free_direction_is_drawn_without_the_tra(sliding):
+    """The solve's layout figure asks for the TRA where the file has a crank axis: without an
+    eTRA it draws the layout alone (no TRA lines) instead of failing the whole solve."""
+    problem = load_problem(sliding)
+    nominal = build_system(problem, "6dof").parameters.nominal
+    (panel,) = layout_panels(problem, "6dof", {"nominal": nominal})
+    assert panel.lines == () and set(panel.mounts) >= {"left", "right", "rear"}
+    held = load_problem(write(sliding.parent, "oem.yaml", edited_oem(lambda d: None)))
+    own = build_system(held, "6dof").parameters.nominal
+    (drawn,) = layout_panels(held, "6dof", {"nominal": own})
+    assert drawn.lines  # the same layout with its TRA and eTRA where they exist
+
+
+def test_the_local_sensitivity_of_a_free_direction_is_refused(sliding, tmp_path):
+    out = tmp_path / "sensitivity"
+    run = invoke("sensitivity", sliding, "--variant", "6dof", "--json", "--out", out)
+    assert_input_error(run, "mounts: the local sensitivity", "nothing holds engine.x")
+    assert not out.exists()
+
+
+def test_a_frequency_range_down_to_nothing_is_refused(tmp_path):
+    oem = write(tmp_path, "oem.yaml", edited_oem(lambda d: None))
+    out = tmp_path / "frf"
+    run = invoke("frf", oem, "--excitation", "idle", "--range", "1e-300:2e-300", "--out", out)
+    assert_input_error(run, "--range: LOW must be at least 0.001 Hz")
+    assert not out.exists()
+
+
+def test_a_singular_dynamic_stiffness_names_the_range(tmp_path, monkeypatch):
+    """Where an undamped mode falls exactly on a point of the grid, the solve of the dynamic
+    stiffness fails: the message names the range, not numpy."""
+    from mountopt.studies import frf
+
+    def singular(*arguments, **keywords):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    monkeypatch.setattr(frf, "frequency_responses", singular)
+    oem = write(tmp_path, "oem.yaml", edited_oem(lambda d: None))
+    out = tmp_path / "frf"
+    run = invoke("frf", oem, "--excitation", "idle", "--range", "1:50", "--out", out)
+    assert_input_error(run, "--range: the response of variant", "is unbounded")
+    assert not out.exists()
+
+
+def test_an_engine_order_beyond_the_models_frequencies_is_refused(tmp_path):
+    change = setting(["excitations", "idle"], {"rpm": [600, 3000], "order": 1e9})
+    run = invoke("check", write(tmp_path, "order.yaml", edited_oem(change)))
+    assert_input_error(run, "excitations.idle: order 1e+09 at 3000 rpm excites 5e+10 Hz")
+
+
+def test_a_modal_frequency_beyond_the_models_frequencies_is_refused(tmp_path):
+    run = invoke(
+        "check", write(tmp_path, "f.yaml", edited_oem(setting(["modal_frequency_hz"], 1e5)))
+    )
+    assert_input_error(run, "modal_frequency_hz: expected a frequency from 0 to 10000 Hz")
