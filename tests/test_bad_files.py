@@ -252,6 +252,19 @@ def test_an_extreme_number_is_refused_with_its_field(tmp_path, case, command):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("number", ["2:30", "1_50", "0226", "-1_000.5"])
+def test_a_number_that_only_yaml_1_1_reads_is_refused_with_its_line(tmp_path, number):
+    """YAML 1.1 reads 2:30 (base 60), 1_50 and 0226 (octal) all as 150; YAML 1.2 reads the
+    first two as text and the third as 226. A silent 150 kg engine would be worse than an
+    error."""
+    text = oem_text().replace("    mass: 168.8", f"    mass: {number}", 1)
+    run = invoke("check", write(tmp_path, "sexagesimal.yaml", text))
+    assert_input_error(
+        run, f"'{number}' is a number only in YAML 1.1", f"(line {line_of('    mass: 168.8')})"
+    )
+    assert problem_yaml.read_yaml(f"a: '{number}'\n", "x").values["a"] == number  # quoted: text
+
+
 def test_a_number_written_1e5_is_a_number():
     text = oem_text().replace("stiffness: [85, 166, 105]", "stiffness: [85e0, 1.66e2, 105]")
     values = problem_yaml.read_yaml(text, "x").values
