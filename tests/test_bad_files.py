@@ -4,6 +4,7 @@ described. Every one exits 2 with the field (or the file) and the line named, an
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -98,6 +99,14 @@ def test_a_file_beyond_the_size_limit_and_a_device_are_refused(tmp_path):
     assert_input_error(run, "big.yaml: the file has 10,0", " kB; mountopt reads", "at most 256 kB")
     assert not (tmp_path / "out").exists()
     assert_input_error(invoke("check", "/dev/zero"), "/dev/zero: not a regular file")
+
+
+def test_a_fifo_is_refused_at_once_not_waited_on(tmp_path):
+    """Opening a FIFO for reading blocks until something writes to it: the file is opened
+    without blocking, and refused."""
+    fifo = tmp_path / "problem.yaml"
+    os.mkfifo(fifo)
+    assert_input_error(invoke("check", fifo), f"{fifo}: not a regular file")
 
 
 def test_a_long_problem_name_and_a_long_mount_name_are_refused(tmp_path):

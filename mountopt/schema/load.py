@@ -47,8 +47,9 @@ def load_problem(path: str | Path) -> Problem:
 def _read_text(path: Path) -> str:
     """The file's text: a regular file of at most `limits.MAX_FILE_BYTES` (a FIFO or a device
     such as /dev/zero would never end)."""
-    try:
-        with path.open("rb") as stream:
+    try:  # opened without blocking: opening a FIFO would wait for a writer
+        descriptor = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(descriptor, "rb") as stream:
             if not stat.S_ISREG(os.fstat(stream.fileno()).st_mode):
                 raise InputError([f"{path}: not a regular file"])
             data = stream.read(limits.MAX_FILE_BYTES + 1)
