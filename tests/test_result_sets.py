@@ -338,3 +338,30 @@ def test_where_the_stage_cannot_lie_beside_the_folder_files_are_replaced_in_it(
     _write_set(folder, 2)
     assert _versions(folder) == {"2\n"} and (folder / "other.csv").read_text() == "kept\n"
     assert not _stages(tmp_path)
+
+
+def test_a_symbolic_link_as_the_folder_is_followed_and_stays_a_link(tmp_path):
+    target = tmp_path / "real"
+    target.mkdir()
+    (target / "other.csv").write_text("kept\n")
+    link = tmp_path / "link"
+    link.symlink_to(target)
+    _write_set(link, 1)
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert _versions(target) == {"1\n"} and (target / "other.csv").read_text() == "kept\n"
+    _write_set(link, 2)
+    assert _versions(target) == {"2\n"}
+    assert not _stages(tmp_path)
+
+
+def test_the_working_directory_as_the_folder_stays_the_same_directory(tmp_path, monkeypatch):
+    """`--out .`: swapping the folder would leave the caller in a removed directory."""
+    here = tmp_path / "here"
+    here.mkdir()
+    (here / "other.csv").write_text("kept\n")
+    monkeypatch.chdir(here)
+    before = os.stat(".").st_ino
+    _write_set(Path("."), 1)
+    assert os.stat(".").st_ino == before and os.stat(here).st_ino == before
+    assert _versions(here) == {"1\n"} and (here / "other.csv").read_text() == "kept\n"
+    assert not _stages(tmp_path)

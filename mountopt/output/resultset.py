@@ -159,7 +159,8 @@ class ResultSet:
     def open(cls, folder: str | Path) -> ResultSet:
         """Creates the stage: the check that the folder can be written, before any work.
         Raises InputError (`out: ...`) where it cannot."""
-        given, folder = Path(folder), Path(os.path.abspath(folder))
+        # A symbolic link is followed: the files go where it points, and the link stays.
+        given, folder = Path(folder), Path(os.path.realpath(folder))
         try:
             if folder.exists() and not folder.is_dir():
                 raise NotADirectoryError(errno.ENOTDIR, "not a directory", str(folder))
@@ -227,9 +228,16 @@ class ResultSet:
 
 
 def _swappable(folder: Path) -> bool:
-    """The stage can lie beside the folder and be swapped with it."""
+    """The stage can lie beside the folder and be swapped with it: not where the folder holds
+    the working directory (`--out .`), which the swap would move away from under the caller."""
     parent = folder.parent
     if not os.access(parent, os.W_OK | os.X_OK):
+        return False
+    try:
+        here = Path(os.path.realpath(os.getcwd()))
+    except OSError:  # the working directory is gone already
+        here = None
+    if here is not None and (here == folder or folder in here.parents):
         return False
     return not (folder.exists() and os.path.ismount(folder))
 
