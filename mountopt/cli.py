@@ -973,7 +973,10 @@ def robustness(
     limits.check_seed(seed)
     design = load_problem(design_file) if design_file else None  # its warnings are PROBLEM's
     with _results(_out(out, problem)) as results, executor(scheduler) as runner:
-        result = robustness_study(loaded, design, samples, seed, with_corners, runner)
+        try:
+            result = robustness_study(loaded, design, samples, seed, with_corners, runner)
+        except InputError as error:
+            raise error.renamed({"design": "--design"}) from None
         written = results.final(output.write_robustness(result, results.stage))
     _emit(
         output.robustness_document(result),

@@ -206,9 +206,25 @@ def refused_options(name: str, options: dict | None) -> str | None:
         with _silenced():  # a plugin may print a banner (qpOASES does) when it is built
             ca.nlpsol("mountopt_options", plugin, {"x": x, "f": x**2}, merged)
     except RuntimeError as error:
-        reason = str(error).strip().splitlines()[-1]
-        return f"{plugin} refused them: {re.sub(r'^.*?[.]cpp:[0-9]+: ', '', reason)}"
+        return f"{plugin} refused them: {refusal(str(error))}"
     return None
+
+
+_SOURCE_PREFIX = re.compile(r"^.*?[.]cpp:[0-9]+: ")
+_EXPECTED_TYPE = re.compile(r'Assertion "is_([a-z_]+)\(\)" failed')
+
+
+def refusal(error: str) -> str:
+    """The line of CasADi's error that says what is wrong: the unknown option's name, or the
+    type an option's value should have, rather than its closing advice."""
+    lines = [_SOURCE_PREFIX.sub("", line).strip() for line in error.strip().splitlines()]
+    unknown = next((line for line in lines if line.startswith("Unknown option")), None)
+    if unknown is not None:
+        return unknown
+    expected = _EXPECTED_TYPE.search(error)
+    if expected is not None and "type mismatch" in error:
+        return f"a value of the wrong type (expected: {expected.group(1).replace('_', ' ')})"
+    return next((line for line in reversed(lines) if line), error.strip())
 
 
 def build(
@@ -226,7 +242,9 @@ def build(
         with _silenced():  # qpOASES prints a banner for each QP solver it makes
             return ca.nlpsol(f"mountopt_{plugin}", plugin, nlp, merged)
     except RuntimeError as error:
-        raise InputError([f"solver.options: {plugin} refused them: {error}"]) from None
+        raise InputError(
+            [f"optimization.solver.options: {plugin} refused them: {refusal(str(error))}"]
+        ) from None
 
 
 _INFEASIBLE = ("infeasible", "restoration_failed")

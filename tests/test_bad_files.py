@@ -9,6 +9,7 @@ import os
 import numpy as np
 import pytest
 import yaml
+from conftest import OEM
 from hardening import assert_clean, assert_input_error, invoke, line_of, oem_text, write
 
 from mountopt import limits
@@ -20,6 +21,7 @@ from mountopt.output.modes import modes_document
 from mountopt.schema import load_problem
 
 COMMANDS = ("check", "modes", "solve")
+PROBLEMS = OEM.parent
 
 ALIAS_BOMB = "\n".join(
     ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
@@ -375,8 +377,17 @@ def test_design_bounds_lie_in_the_fields_own_domain(tmp_path, variable, expected
             "optimization.solver.options: ipopt refused them: No such IPOPT option: foo",
         ),
         (
+            "{name: ipopt, options: {foo: 1}}",
+            "optimization.solver.options: ipopt refused them: Unknown option: foo",
+        ),
+        (
             "{name: sqpmethod, options: {max_iter: many}}",
-            "optimization.solver.options: sqpmethod refused them",
+            "optimization.solver.options: sqpmethod refused them: Illegal type for max_iter",
+        ),
+        (
+            "{name: ipopt, options: {ipopt.max_iter: many}}",
+            "optimization.solver.options: ipopt refused them: a value of the wrong type "
+            "(expected: int)",
         ),
     ],
 )
@@ -461,3 +472,21 @@ def test_an_engine_order_excitation_is_checked_too(tmp_path, old, new, expected)
     run = invoke("isolation", path, "--excitation", "idle_to_drive", "--out", tmp_path / "o")
     assert_input_error(run, expected, "(line ")
     assert not (tmp_path / "o").exists()
+
+
+def test_an_unknown_body_to_keep_clear_of_names_it_and_the_known_ones(tmp_path):
+    text = (PROBLEMS / "vehicle13.yaml").read_text(encoding="utf-8")
+    text = text.replace("{body: wheel_fl,", "{body: wheel_xx,", 1)
+    run = invoke("check", write(tmp_path, "clear.yaml", text))
+    assert_input_error(
+        run, "unknown body 'wheel_xx' (the bodies besides the powertrain: ", "wheel_fl"
+    )
+
+
+def test_the_frf_and_robustness_flags_are_named_in_their_errors(tmp_path):
+    oem = write(tmp_path, "oem.yaml", oem_text())
+    run = invoke("frf", oem, "--excitation", "idle", "--variants", "nope", "--out", tmp_path / "f")
+    assert_input_error(run, "--variants: unknown variant 'nope'")
+    other = PROBLEMS / "nvhteam_123kg.yaml"
+    run = invoke("robustness", oem, "--design", other, "--out", tmp_path / "r")
+    assert_input_error(run, "--design: the design file has no mount")

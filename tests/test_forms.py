@@ -220,7 +220,7 @@ BAD_FORMS = {
     ),
     "coincident rod ends": (
         _rod([[1200, 0, 100], [1200, 0, 100]], [500, 500]),
-        "mounts[7].rod.ends: the ends coincide",
+        "mounts[7].rod.ends: the ends are 0 mm apart, less than the 1 mm a rod needs",
     ),
     "zero rod stiffness": (
         _rod([[1200, 0, 100], [1200, 300, 100]], [500, 0]),

@@ -174,7 +174,7 @@ BAD = {
     ),
     "table lengths": (
         _order(torque={"amplitude": {"rpm": [600, 3000], "n_m": [60]}, "about": [0, 1, 0]}),
-        "excitations.idle_to_drive.torque.amplitude.n_m: must not be empty",
+        "excitations.idle_to_drive.torque.amplitude.n_m: needs at least 2 values, got 1",
     ),
     "torque amplitude text": (
         _order(torque={"amplitude": "sixty", "about": [0, 1, 0]}),

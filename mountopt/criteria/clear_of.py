@@ -84,8 +84,14 @@ class ClearOf(Criterion):
                 )
                 errors.append(context.error((index, "body"), message))
             elif entry.body not in context.bodies:
-                known = ", ".join(b for b in context.bodies if b != context.powertrain)
-                errors.append(context.error((index, "body"), f"unknown body (known: {known})"))
+                others = [b for b in context.bodies if b != context.powertrain]
+                known = (
+                    f"the bodies besides the powertrain: {', '.join(others)}"
+                    if others
+                    else ("the problem has no body besides the powertrain")
+                )
+                message = f"unknown body '{entry.body}' ({known})"
+                errors.append(context.error((index, "body"), message))
             elif entry.direction not in context.free.get(entry.body, ()):
                 free = ", ".join(context.free.get(entry.body, ())) or "none"
                 message = (

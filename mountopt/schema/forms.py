@@ -220,8 +220,8 @@ def rod_of(rod: RodIn) -> tuple[Rod | None, Problems]:
     length = float(np.linalg.norm(ends[1] - ends[0]))
     if length < SHORTEST_ROD:
         message = (
-            f"the ends coincide ({length:g} mm apart): a rod needs two distinct points, and "
-            "its axis runs from end 1 to end 2"
+            f"the ends are {length:g} mm apart, less than the {SHORTEST_ROD:g} mm a rod "
+            "needs: its axis runs from end 1 to end 2"
         )
         errors.append((("rod", "ends"), message))
     if min(rod.rod.stiffness) <= 0:

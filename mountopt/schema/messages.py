@@ -64,7 +64,10 @@ def _message(error: dict) -> str:
     if kind == "literal_error":
         return f"expected {error['ctx']['expected']}, got {shown(value)}"
     if kind == "too_short":
-        return "must not be empty"
+        least = error["ctx"]["min_length"]
+        if least <= 1:
+            return "must not be empty"
+        return f"needs at least {least} values, got {error['ctx']['actual_length']}"
     if kind == "less_than_equal" and isinstance(error["ctx"]["le"], int):  # a size limit
         return f"at most {error['ctx']['le']:,} (see the README, Limits), got {shown(value)}"
     if kind in _BOUND_WORDS:

@@ -121,7 +121,10 @@ def frequency_response(
     if not names:
         raise InputError(["variants: choose at least one variant"])
     for name in names:
-        problem.variant(name)
+        try:
+            problem.variant(name)
+        except InputError as error:
+            raise error.renamed({"variant": "variants"}) from None
     damped, note = _damped(problem, loss_factor)
     frequencies = np.linspace(*frequency_range, points)
     responses = [
