@@ -90,6 +90,18 @@ def _system_warnings(system: System) -> list[str]:
     ]
 
 
+def _variant_warnings(
+    problem: Problem, names: list[str] | None, first_only: bool = False
+) -> list[str]:
+    """The free DOFs no element holds in each named variant (default: every variant, or the
+    first); an unknown name is the command's own error to report."""
+    from .model import build_system
+
+    chosen = names or [v.name for v in problem.variants][: 1 if first_only else None]
+    known = {v.name for v in problem.variants}
+    return [w for n in chosen if n in known for w in _system_warnings(build_system(problem, n))]
+
+
 def _load(path: str) -> Problem:
     from .schema import load_problem
 
@@ -399,6 +411,7 @@ def solve(
         # Prepared once, here: it validates the block and the solver before any work, and the
         # forked child that searches inherits it (its first start).
         prepared = optimize.prepare(loaded, solver, transcription=transcription)
+        _warn(_system_warnings(prepared.system))
         settings = _search_settings(prepared.settings.search, local, starts, seed)
         progress = _progress("starts", enabled=not as_json)
         try:
@@ -624,6 +637,7 @@ def sweep(
     from .studies import sweep as sweep_study
 
     loaded = _load(problem)
+    _warn(_variant_warnings(loaded, [variant] if variant else None, first_only=True))
     with _results(_out(out, problem)) as results, executor(scheduler) as runner:
         result = sweep_study.stiffness_sweep(
             loaded,
@@ -767,6 +781,7 @@ def frf(
     from .studies import frf as frf_study
 
     loaded = _load(problem)
+    _warn(_variant_warnings(loaded, _names(variants)))
     with _results(_out(out, problem)) as results:
         study = frf_study.frequency_response(
             loaded,
@@ -826,6 +841,7 @@ def isolation(
     from .studies import isolation as isolation_study
 
     loaded = _load(problem)
+    _warn(_variant_warnings(loaded, _names(variants)))
     with _results(_out(out, problem)) as results:
         study = isolation_study.isolation_study(
             loaded, excitation, _names(variants), points, _progress("isolation", not as_json)
@@ -905,6 +921,7 @@ def tra(problem: str, variant: str | None, out: str | None, as_json: bool) -> No
     loaded = _load(problem)
     with _results(_out(out, problem)) as results:
         system = build_system(loaded, variant)
+        _warn(_system_warnings(system))
         result = analyse_tra(system)
         written = results.final(output.write_tra(result, system, results.stage))
     _emit(output.tra_document(result), output.format_tra(result) + _wrote(written), as_json)

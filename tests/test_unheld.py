@@ -96,3 +96,22 @@ def test_a_modal_frequency_beyond_the_models_frequencies_is_refused(tmp_path):
         "check", write(tmp_path, "f.yaml", edited_oem(setting(["modal_frequency_hz"], 1e5)))
     )
     assert_input_error(run, "modal_frequency_hz: expected a frequency from 0 to 10000 Hz")
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ("frf", "--excitation", "idle", "--variants", "6dof", "--loss-factor", "0.1"),
+    ],
+)
+def test_the_studies_warn_of_the_free_direction_as_modes_does(sliding, tmp_path, command):
+    run = invoke(command[0], sliding, *command[1:], "--out", tmp_path / "out")
+    assert run.exit_code == 0, run.stderr
+    assert "warning: variant 6dof: no element holds engine.x" in run.stderr
+
+
+def test_the_sweep_of_a_free_direction_is_refused_not_nan(sliding, tmp_path):
+    out = tmp_path / "sweep"
+    run = invoke("sweep", sliding, "--variant", "6dof", "--json", "--out", out)
+    assert_input_error(run, "mounts: the stiffness sweep", "nothing holds engine.x")
+    assert not out.exists()

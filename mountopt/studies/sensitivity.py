@@ -22,7 +22,6 @@ from ..analysis.modal import (
     batch_analysis,
     batch_body_modes,
     body_modes,
-    unheld_directions,
 )
 from ..design import design_space
 from ..errors import InputError
@@ -30,7 +29,7 @@ from ..model import System, build_system
 from ..parallel import Executor, InProcess
 from ..problem import AXES, LOCAL_AXES, DesignVariable, Problem
 from ..units import FILE_UNITS, N_PER_MM
-from .sweep import powertrain_mounts, tracked_system
+from .sweep import powertrain_mounts, require_held, tracked_system
 
 TWO_PI = 2 * np.pi
 
@@ -111,14 +110,7 @@ def local_sensitivity(
 ) -> LocalSensitivity:
     system = tracked_system(problem, variant)
     constant_stiffness(system, "local")
-    unheld = unheld_directions(system)
-    if unheld:  # a zero-frequency mode has no elasticity, and its neighbours' gaps vanish
-        raise InputError(
-            [
-                f"mounts: the local sensitivity of variant '{system.variant.name}' needs every "
-                f"free DOF held by an element; nothing holds {', '.join(unheld)}"
-            ]
-        )
+    require_held(system, "local sensitivity")  # a zero mode has no elasticity (k / f) df / dk
     names = _parameter_names(problem, include_positions)
     indices = [system.parameters.index(n) for n in names]
     result = analyse(system)

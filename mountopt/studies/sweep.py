@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import limits
-from ..analysis.modal import analyse, body_modes, mac
+from ..analysis.modal import analyse, body_modes, mac, unheld_directions
 from ..errors import InputError
 from ..model import System, build_system
 from ..parallel import Executor, InProcess
@@ -72,6 +72,19 @@ def tracked_system(problem: Problem, variant: str | None) -> System:
             ]
         )
     return system
+
+
+def require_held(system: System, study: str) -> None:
+    """An error naming the mounts where a free DOF is held by no element: the study's ratios
+    and derivatives of a zero-frequency mode do not exist."""
+    unheld = unheld_directions(system)
+    if unheld:
+        raise InputError(
+            [
+                f"mounts: the {study} of variant '{system.variant.name}' needs every free DOF "
+                f"held by an element; nothing holds {', '.join(unheld)}"
+            ]
+        )
 
 
 def check_factors(factors: Iterable[float]) -> tuple[float, ...]:
@@ -133,6 +146,7 @@ def stiffness_sweep(
     )
     axes = check_choices("directions", directions, LOCAL_AXES, "direction")
     system = tracked_system(problem, variant)
+    require_held(system, "stiffness sweep (f / f nominal)")
     reference = analyse(system)
     tracked = body_modes(reference, problem.powertrain)
     shapes = reference.shapes[:, [t.mode_index for t in tracked]]
