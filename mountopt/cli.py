@@ -874,7 +874,7 @@ def static_command(
     rotation (deg), and each mount's deflection (mm) and force (N) along its u, v, w axes,
     checked against the file's `limits`.
     """
-    from .analysis.static import analyse_static, held_loads
+    from .analysis.static import analyse_static, held_loads, large_deflections
     from .model import build_system
     from .output import statics as output
 
@@ -891,6 +891,7 @@ def static_command(
         system = build_system(loaded, variant)
         _warn(held_loads(system, cases))
         result = analyse_static(system, cases=cases)
+        _warn(large_deflections(result))
         written = results.final(output.write_static(result, results.stage))
     _emit(
         output.static_document(result),

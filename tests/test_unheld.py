@@ -115,3 +115,21 @@ def test_the_sweep_of_a_free_direction_is_refused_not_nan(sliding, tmp_path):
     run = invoke("sweep", sliding, "--variant", "6dof", "--json", "--out", out)
     assert_input_error(run, "mounts: the stiffness sweep", "nothing holds engine.x")
     assert not out.exists()
+
+
+def test_a_static_deflection_beyond_a_linear_analysis_is_warned_of(tmp_path):
+    """Mounts 1000x softer: the engine sinks metres under its weight. The analysis still
+    runs (it is legal input), and says that such a deflection is outside what it covers."""
+
+    def softer(document):
+        for mount in document["mounts"]:
+            mount["stiffness"] = [k / 1000 for k in mount["stiffness"]]
+        document.pop("optimization")
+
+    soft = write(tmp_path, "soft.yaml", edited_oem(softer))
+    run = invoke("static", soft, "--variant", "6dof", "--case", "curb", "--out", tmp_path / "s")
+    assert run.exit_code == 0, run.stderr
+    assert "load case 'curb': engine moves" in run.stderr and "far beyond" in run.stderr
+    held = write(tmp_path, "oem.yaml", edited_oem(lambda d: None))
+    run = invoke("static", held, "--variant", "6dof", "--case", "curb", "--out", tmp_path / "h")
+    assert run.exit_code == 0 and "far beyond" not in run.stderr

@@ -113,6 +113,29 @@ class StaticResult:
     cases: tuple[CaseResult, ...]
 
 
+# Beyond these the linear analysis (small rotations, mounts in their linear range) says
+# nothing about the real deflection: mounts deflect millimetres, a powertrain turns degrees.
+LARGE_TRANSLATION_M = 0.1
+LARGE_ROTATION_RAD = np.radians(20.0)
+
+
+def large_deflections(result: StaticResult) -> list[str]:
+    """A warning for each case that moves a body far beyond what a linear analysis covers."""
+    warnings = []
+    for case in result.cases:
+        for body in case.bodies:
+            moved = float(np.abs(body.translation).max())
+            turned = float(np.abs(body.rotation).max())
+            if moved > LARGE_TRANSLATION_M or turned > LARGE_ROTATION_RAD:
+                warnings.append(
+                    f"load case '{case.name}': {body.name} moves {1e3 * moved:.4g} mm and turns "
+                    f"{np.degrees(turned):.4g} deg, far beyond the small deflections a linear "
+                    f"analysis covers ({1e3 * LARGE_TRANSLATION_M:g} mm, "
+                    f"{np.degrees(LARGE_ROTATION_RAD):g} deg): check the stiffnesses and loads"
+                )
+    return warnings
+
+
 def margin(values: np.ndarray, limit: Limit) -> float | None:
     """`min over axes of 1 - |value| / limit`, or None without a limit."""
     if limit is None:
