@@ -490,3 +490,14 @@ def test_the_frf_and_robustness_flags_are_named_in_their_errors(tmp_path):
     other = PROBLEMS / "nvhteam_123kg.yaml"
     run = invoke("robustness", oem, "--design", other, "--out", tmp_path / "r")
     assert_input_error(run, "--design: the design file has no mount")
+
+
+@pytest.mark.parametrize("character", ["\\x1b", "\\x00", "\\x07"])
+def test_a_name_with_a_control_character_is_refused(tmp_path, character):
+    """An escape sequence in the problem's name would be printed to the user's terminal."""
+    text = oem_text().replace(
+        "name: OEM four-cylinder", f'name: "OEM {character}[31mfour-cylinder', 1
+    )
+    text = text.replace("elastic car body\n", 'elastic car body"\n', 1)
+    run = invoke("check", write(tmp_path, "control.yaml", text))
+    assert_input_error(run, "name: the name holds a control character")

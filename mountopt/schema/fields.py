@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import re
+import unicodedata
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
@@ -118,6 +119,9 @@ def title(value: Any) -> str:
         raise ValueError(
             f"the name has at most {limits.MAX_TITLE_CHARACTERS} characters, got {len(value)}"
         )
+    control = next((c for c in value if unicodedata.category(c) == "Cc"), None)
+    if control is not None:  # an escape sequence would drive the terminal it is printed on
+        raise ValueError(f"the name holds a control character ({control!r}); write plain text")
     return value
 
 
