@@ -198,7 +198,7 @@ def modes(problem: str, variant: str | None, out: str | None, frame: str, as_jso
     from .output import modes as output
 
     system = build_system(_load(problem), variant)
-    with _results(Path(out) if out else None) as results:
+    with _results(None if out is None else _given_out(out)) as results:
         _warn(_system_warnings(system))
         try:
             transform = dof_transform(system, frame)
@@ -563,7 +563,13 @@ def pareto(
 
 
 def _out(out: str | None, problem: str) -> Path:
-    return Path(out) if out else default_out(problem)
+    return default_out(problem) if out is None else _given_out(out)
+
+
+def _given_out(out: str) -> Path:
+    if not out.strip():
+        raise InputError(["--out: an empty path; name a folder, or leave --out out"])
+    return Path(out)
 
 
 def _results(folder: Path | None):
@@ -1034,7 +1040,7 @@ def export_nlp(problem: str, formats: tuple[str, ...], out: str | None, as_json:
 
     loaded = _load(problem)
     chosen = EXPORT_FORMATS if "all" in formats else tuple(dict.fromkeys(formats))
-    folder = Path(out) if out else default_out(problem) / "export"
+    folder = default_out(problem) / "export" if out is None else _given_out(out)
     try:
         with _results(folder) as results:  # nothing is kept of a failed export
             written = export.export_problem(loaded, chosen, results.stage, Path(problem).stem)

@@ -501,3 +501,11 @@ def test_a_name_with_a_control_character_is_refused(tmp_path, character):
     text = text.replace("elastic car body\n", 'elastic car body"\n', 1)
     run = invoke("check", write(tmp_path, "control.yaml", text))
     assert_input_error(run, "name: the name holds a control character")
+
+
+@pytest.mark.parametrize("command", ["modes", "compare", "export"])
+def test_an_empty_out_is_an_error_not_the_default_folder(tmp_path, command, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    oem = write(tmp_path, "oem.yaml", oem_text())
+    assert_input_error(invoke(command, oem, "--out", ""), "--out: an empty path")
+    assert not (tmp_path / "results").exists()
