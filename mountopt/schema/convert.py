@@ -6,6 +6,7 @@ through the document, its line.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field, replace
 
@@ -45,7 +46,15 @@ from . import forms
 from .dynamics import hydraulic_warning, mount_dynamics
 from .excitations import excitations as excitation_blocks
 from .messages import located
-from .models import MountIn, OptimizationIn, ProblemIn, RobustIn, RodIn, VariableIn
+from .models import (
+    MountIn,
+    OptimizationIn,
+    ProblemIn,
+    RobustIn,
+    RodIn,
+    TolerancesIn,
+    VariableIn,
+)
 
 Problems = list[tuple[tuple, str]]
 
@@ -322,7 +331,7 @@ def _tolerance_warnings(parsed: ProblemIn) -> list[str]:
         ("stiffness_percent", spec.stiffness_percent, WIDE_STIFFNESS_PERCENT, "%"),
         ("position_mm", spec.position_mm or {}, WIDE_POSITION_MM, " mm"),
     )
-    return [
+    wide_ones = [
         f"{'.'.join(_per_mount_path(('tolerances', name), key, given))}: +-{max(values):g}"
         f"{unit} is unusually wide for a part as built (rubber mounts ship with about "
         f"+-10-15 % stiffness and a mm or so of position); it is used as given"
@@ -330,6 +339,30 @@ def _tolerance_warnings(parsed: ProblemIn) -> list[str]:
         for key, value in given.items()
         if max(values := (value,) if isinstance(value, float) else value) > wide
     ]
+    return wide_ones + _negative_stiffness_warnings(spec)
+
+
+def _negative_stiffness_warnings(spec: TolerancesIn) -> list[str]:
+    """A normal tolerance read as 3 sigma reaches past -100 % in its tail: a negative
+    stiffness, a mode at 0 Hz in those samples."""
+    if spec.distribution != "normal":
+        return []
+    warnings = []
+    for key, value in spec.stiffness_percent.items():
+        widest = max((value,) if isinstance(value, float) else value) / 100.0
+        share = 0.5 * math.erfc(3.0 / widest / math.sqrt(2.0))  # P(1 + t u <= 0), u ~ N(0, 1/3)
+        if share > NEGATIVE_SHARE_WARNED:
+            path = ".".join(
+                _per_mount_path(("tolerances", "stiffness_percent"), key, spec.stiffness_percent)
+            )
+            warnings.append(
+                f"{path}: a normal +-{100 * widest:g} % (3 sigma) draws a negative stiffness in "
+                f"about {100 * share:.2g} % of the samples (those give a mode at 0 Hz)"
+            )
+    return warnings
+
+
+NEGATIVE_SHARE_WARNED = 1e-6
 
 
 def _tolerances(parsed: ProblemIn, mounts: list[Mount]) -> tuple[Tolerances | None, Problems]:
