@@ -151,3 +151,16 @@ def test_the_frf_of_a_single_dof_matches_its_closed_form():
         rtol=1e-12,
     )
     assert "loss factors of m" in study.damping
+
+
+def test_a_sobol_sample_too_small_to_say_much_is_warned_of():
+    """Each frequency of the point mass depends on one stiffness alone: with 512 base samples
+    the indices are sharp (no warning), with 2 SALib's bootstrap intervals are wide."""
+    from mountopt.studies.sensitivity import rough_indices
+
+    problem = _point_mass()
+    sharp = sobol_sensitivity(problem, samples=512)
+    assert rough_indices(sharp) == []
+    rough = sobol_sensitivity(problem, samples=2)
+    (warning,) = rough_indices(rough)
+    assert warning.startswith(f"samples: with {rough.samples:,} model runs")

@@ -177,6 +177,25 @@ class SobolResult:
     total_conf: dict[str, np.ndarray]
 
 
+ROUGH_CONFIDENCE = 0.25  # a 95 % interval wider than this (either side): indices in [0, 1]
+
+
+def rough_indices(result: SobolResult) -> list[str]:
+    """A warning where the sample leaves the indices uncertain: SALib's 95 % confidence
+    interval (bootstrap) of an index wider than `ROUGH_CONFIDENCE`."""
+    widest = max(
+        float(np.nanmax(np.abs(values), initial=0.0))
+        for conf in (result.first_order_conf, result.total_conf)
+        for values in conf.values()
+    )
+    if widest <= ROUGH_CONFIDENCE:
+        return []
+    return [
+        f"samples: with {result.samples:,} model runs the Sobol indices are uncertain by up "
+        f"to +-{widest:.2g} (95 % confidence); a larger --samples narrows it"
+    ]
+
+
 def _default_variables(problem: Problem) -> tuple[DesignVariable, ...]:
     """The engine mounts' stiffness components, +-30 %, when the file has no variables."""
     variables = []
