@@ -150,7 +150,8 @@ def main() -> None:
 
     A PROBLEM is a YAML file that describes rigid bodies (an engine, a car body, ...), the
     elastic elements that join them (mounts, bushings, torque rods) and the variants to
-    analyse (which DOFs are free). See problems/oem.yaml for a commented example.
+    analyse (which DOFs are free). See problems/oem.yaml in mountopt's source for a
+    commented example, and its README for every field.
 
     \b
     Conventions (`mountopt check --verbose` prints what a file resolves to):
