@@ -54,10 +54,15 @@ def test_the_layout_of_a_free_direction_is_drawn_without_the_tra(sliding):
     assert drawn.lines  # the same layout with its TRA and eTRA where they exist
 
 
-def test_the_local_sensitivity_of_a_free_direction_is_refused(sliding, tmp_path):
-    out = tmp_path / "sensitivity"
-    run = invoke("sensitivity", sliding, "--variant", "6dof", "--json", "--out", out)
-    assert_input_error(run, "mounts: the local sensitivity", "nothing holds engine.x")
+@pytest.mark.parametrize(
+    "command, study",
+    [("sensitivity", "the local sensitivity"), ("sweep", "the stiffness sweep")],
+)
+def test_a_study_of_a_free_direction_is_refused_not_inf_or_nan(sliding, tmp_path, command, study):
+    """A zero-frequency mode has no elasticity (k / f) df / dk and no f / f nominal."""
+    out = tmp_path / command
+    run = invoke(command, sliding, "--variant", "6dof", "--json", "--out", out)
+    assert_input_error(run, f"mounts: {study}", "nothing holds engine.x")
     assert not out.exists()
 
 
@@ -108,13 +113,6 @@ def test_the_studies_warn_of_the_free_direction_as_modes_does(sliding, tmp_path,
     run = invoke(command[0], sliding, *command[1:], "--out", tmp_path / "out")
     assert run.exit_code == 0, run.stderr
     assert "warning: variant 6dof: no element holds engine.x" in run.stderr
-
-
-def test_the_sweep_of_a_free_direction_is_refused_not_nan(sliding, tmp_path):
-    out = tmp_path / "sweep"
-    run = invoke("sweep", sliding, "--variant", "6dof", "--json", "--out", out)
-    assert_input_error(run, "mounts: the stiffness sweep", "nothing holds engine.x")
-    assert not out.exists()
 
 
 def test_a_static_deflection_beyond_a_linear_analysis_is_warned_of(tmp_path):
