@@ -204,9 +204,18 @@ def refused_options(name: str, options: dict | None) -> str | None:
     x = ca.SX.sym("x")
     try:
         with _silenced():  # a plugin may print a banner (qpOASES does) when it is built
-            ca.nlpsol("mountopt_options", plugin, {"x": x, "f": x**2}, merged)
+            solver = ca.nlpsol("mountopt_options", plugin, {"x": x, "f": x**2}, merged)
     except RuntimeError as error:
         return f"{plugin} refused them: {refusal(str(error))}"
+    # Some values pass the build and fail the first solve (ipopt's linear_solver: ma57 where
+    # HSL is not installed): solve the one-variable NLP too.
+    with _silenced(), contextlib.suppress(RuntimeError):
+        solver(x0=1.0)
+        if str(solver.stats().get("return_status", "")) == "Invalid_Option":
+            return (
+                f"{plugin} refused them when it solved: an option's value it cannot use (such "
+                "as a linear solver that is not installed here)"
+            )
     return None
 
 
@@ -306,20 +315,30 @@ def run(solver: ca.Function, name: str, arguments: dict[str, np.ndarray]) -> Sol
         stats = {"return_status": "unknown (the solver returned no statistics)"}
     evaluations = sum(int(stats.get(k, 0) or 0) for k in _EVALUATION_KEYS)
     function_s = sum(float(v or 0) for k, v in stats.items() if k.startswith("t_wall_nlp_"))
+    x, objective = np.array(result["x"]).ravel(), float(result["f"])
+    status, message = _status(stats), ""
+    if not (np.all(np.isfinite(x)) and np.isfinite(objective)):
+        status, message = Status.FAILED, "the solver returned a point that is not finite"
     return SolverRun(
-        status=_status(stats),
+        status=status,
         solver=name,
         return_status=str(stats.get("return_status") or stats.get("unified_return_status", "")),
         iterations=int(stats.get("iter_count", 0) or 0),
         wall_s=wall,
-        x=np.array(result["x"]).ravel(),
-        objective=float(result["f"]),
+        x=x if status is not Status.FAILED else None,
+        objective=objective if status is not Status.FAILED else None,
+        message=message,
         evaluations=evaluations,
         function_s=function_s,
         g=np.array(result["g"]).ravel(),
-        lam_g=np.array(result["lam_g"]).ravel(),
-        lam_x=np.array(result["lam_x"]).ravel(),
+        lam_g=_finite_or_none(result["lam_g"]),  # bonmin gives NaN multipliers
+        lam_x=_finite_or_none(result["lam_x"]),
     )
+
+
+def _finite_or_none(values) -> np.ndarray | None:
+    array = np.array(values).ravel()
+    return array if np.all(np.isfinite(array)) else None
 
 
 # --- crash isolation ----------------------------------------------------------------------

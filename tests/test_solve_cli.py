@@ -7,6 +7,7 @@ import json
 import os
 import signal
 
+import numpy as np
 import pytest
 import yaml
 from conftest import MODE_KEYS, OEM, run_cli
@@ -234,3 +235,26 @@ def test_an_unknown_solver_given_by_the_flag_names_the_flag(tmp_path):
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "error: --solver: unknown solver 'nlpql9000'" in result.stderr
     assert not any(tmp_path.iterdir())
+
+
+def test_a_solver_without_multipliers_still_gives_its_json(tmp_path):
+    """bonmin returns NaN multipliers at its optimum: the solve is reported (no active set
+    where the multipliers are not finite), not a crash of the JSON writer."""
+    result = run_cli("solve", OEM, "--local", "--solver", "bonmin", "--json", "--out", tmp_path)
+    assert result.returncode == 0, result.stderr
+    document = json.loads(result.stdout)
+    assert document["status"] == "optimal"
+    for row in document["active_constraints"]["constraints"]:
+        assert np.isfinite([row["multiplier"], row["sensitivity"]]).all()
+
+
+def test_a_solver_option_that_fails_only_at_the_solve_is_refused_by_check(tmp_path):
+    problem = tmp_path / "ma57.yaml"
+    problem.write_text(
+        OEM.read_text().replace(
+            "solver: {options: {}}", "solver: {name: ipopt, options: {ipopt.linear_solver: ma57}}"
+        )
+    )
+    result = run_cli("check", problem)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "optimization.solver.options: ipopt refused them when it solved" in result.stderr
