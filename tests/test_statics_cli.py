@@ -210,3 +210,26 @@ def test_bad_static_and_tra_input_exits_2_and_writes_nothing(tmp_path, name):
     assert expected in result.stderr, result.stderr
     assert "Traceback" not in result.stderr and result.stdout == ""
     assert not (tmp_path / "results").exists()
+
+
+def test_static_limits_on_every_mount_of_a_variant_that_holds_the_body(tmp_path):
+    """`deflection_mm: {default: ...}` limits the body's bushings too, which join two held
+    bodies in the 6-DOF variant and carry nothing there: the NLP leaves their rows out (they
+    would be empty), and the solve and the export run as for the engine mounts alone."""
+
+    def every_mount(document):
+        document["optimization"]["variant"] = "6dof"
+        document["optimization"]["constraints"]["static_limits"] = True
+        document["optimization"]["objective"].pop("body_response")  # F2 needs the body free
+        document["limits"] = {"deflection_mm": {"default": [100, 100, 100]}}
+
+    problem = tmp_path / "limits.yaml"
+    problem.write_text(edited_oem(every_mount))
+    result = run_cli("solve", problem, "--local", "--json", "--out", tmp_path / "solve")
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["status"] == "optimal"
+    exported = run_cli("export", problem, "--format", "nl", "--out", tmp_path / "export")
+    assert exported.returncode == 0, exported.stderr
+    rows = (tmp_path / "export" / "limits.row").read_text().split()
+    limited = {r.split("][")[1].split(".")[0] for r in rows if r.startswith("deflection_mm[")}
+    assert limited == {"left", "right", "rear"}  # the engine mounts; no bushing

@@ -57,6 +57,14 @@ def _limited(limits: tuple[Limit, ...], names: tuple[str, ...]) -> tuple[tuple[i
     )
 
 
+def _carried(setup: Setup, limits: tuple[Limit, ...]) -> tuple[Limit, ...]:
+    """The limits of the elements that carry load in the variant: one between two held bodies
+    deflects by nothing, whatever the design (its NLP rows would be empty)."""
+    maps = setup.system.local_deflections(setup.system.parameters.nominal)[0]
+    carrying = np.any(maps, axis=(1, 2))
+    return tuple(limit if carrying[e] else None for e, limit in enumerate(limits))
+
+
 def _bounds(limits: tuple[Limit, ...], cases: int, scale: float) -> tuple[np.ndarray, np.ndarray]:
     values = np.array([v for limit in limits if limit is not None for v in limit]) * scale
     upper = np.tile(values, cases)
@@ -88,8 +96,8 @@ class StaticLimits(Criterion):
         names = tuple(m.name for m in problem.mounts)
         return Structure(
             tuple(c.name for c in problem.load_cases),
-            _limited(problem.limits.deflection, names),
-            _limited(problem.limits.force, names),
+            _limited(_carried(setup, problem.limits.deflection), names),
+            _limited(_carried(setup, problem.limits.force), names),
         )
 
     @staticmethod
@@ -159,8 +167,8 @@ class StaticLimits(Criterion):
                 "amplitude": [amplitude(q, setup.dof_scale) for q in responses.T],
             },
             bounds={
-                "static_deflection": _bounds(limits.deflection, cases, 1 / MM),
-                "static_force": _bounds(limits.force, cases, 1 / KN),
+                "static_deflection": _bounds(_carried(setup, limits.deflection), cases, 1 / MM),
+                "static_force": _bounds(_carried(setup, limits.force), cases, 1 / KN),
             },
         )
 
