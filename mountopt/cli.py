@@ -263,6 +263,10 @@ def check(problem: str, verbose: bool, as_json: bool) -> None:
 
     loaded = _load(problem)
     systems = [build_system(loaded, variant) for variant in loaded.variants]
+    if loaded.optimization is not None:  # what solve would refuse: its transcription, its NLP
+        from . import optimize
+
+        optimize.prepare(loaded)
     variant_warnings = [w for s in systems for w in _system_warnings(s)]
     _warn(variant_warnings)
     warnings = list(loaded.warnings) + variant_warnings

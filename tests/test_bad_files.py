@@ -509,3 +509,34 @@ def test_an_empty_out_is_an_error_not_the_default_folder(tmp_path, command, monk
     oem = write(tmp_path, "oem.yaml", oem_text())
     assert_input_error(invoke(command, oem, "--out", ""), "--out: an empty path")
     assert not (tmp_path / "results").exists()
+
+
+def test_check_refuses_what_solve_would_refuse_after_the_transcription_falls_back(tmp_path):
+    """Options for the reduced transcription's sqp, on a problem that takes the full one
+    (stiffness ratios bring NLP variables of their own): the full one runs ipopt, which does
+    not know them. check says so, as solve does, and names the change of solver."""
+    text = (
+        oem_text()
+        .replace("solver: {options: {}}", "solver: {options: {max_iter: 50}}", 1)
+        .replace(
+            "  objective:\n",
+            "    stiffness_ratios: [{mount: left, ratio: u/w, lower: 0.1, upper: 0.9}]\n"
+            "  objective:\n",
+            1,
+        )
+    )
+    path = write(tmp_path, "carried.yaml", text)
+    for command in ("check", "solve"):
+        run = (
+            invoke(command, path, "--out", tmp_path / "out")
+            if command == "solve"
+            else invoke(command, path)
+        )
+        assert_input_error(run, "optimization.solver.options: the full transcription", "runs ipopt")
+    assert not (tmp_path / "out").exists()
+    empty = write(
+        tmp_path,
+        "empty.yaml",
+        oem_text().replace("solver: {options: {}}", "solver: {name: '', options: {}}", 1),
+    )
+    assert_input_error(invoke("check", empty), "optimization.solver.name: unknown solver ''")

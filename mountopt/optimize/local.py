@@ -191,7 +191,26 @@ def _settle(choice: Choice, settings: Optimization, setup: Setup) -> tuple[Optim
             )
         if reasons:
             kind, note = Kind.FULL, "; ".join(reasons)
+            _check_carried_options(settings, note)
     return _with_transcription(settings, kind), note
+
+
+def _check_carried_options(settings: Optimization, why: str) -> None:
+    """Options given for the reduced transcription's default solver, carried to the full
+    one's: an error that says the solver changed, where that one refuses them."""
+    solver = settings.solver
+    if solver.name is not None or not solver.options:
+        return
+    name = DEFAULT_SOLVERS[Kind.FULL]
+    refused = solvers.refused_options(name, solver.options)
+    if refused:
+        raise InputError(
+            [
+                f"optimization.solver.options: the full transcription, taken because {why}, "
+                f"runs {name} (the reduced one's {DEFAULT_SOLVERS[Kind.REDUCED]} is not named), "
+                f"and {refused}; name the solver these options are for, or give {name}'s"
+            ]
+        )
 
 
 def _pareto_settings(settings: Optimization) -> Optimization:

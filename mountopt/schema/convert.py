@@ -716,7 +716,9 @@ def _optimization(
     if order is not None and sorted(order) != sorted(tracked):
         message = f"must list each tracked direction of '{powertrain}' once: {', '.join(tracked)}"
         messages.append(located(document, ("optimization", "constraints", "mode_order"), message))
-    name = spec.solver.name or solvers.default_solver(spec.solver.transcription)
+    name = spec.solver.name
+    if name is None:
+        name = solvers.default_solver(spec.solver.transcription)
     try:
         solvers.resolve(name, spec.solver.options)
     except InputError as error:
