@@ -540,3 +540,15 @@ def test_check_refuses_what_solve_would_refuse_after_the_transcription_falls_bac
         oem_text().replace("solver: {options: {}}", "solver: {name: '', options: {}}", 1),
     )
     assert_input_error(invoke("check", empty), "optimization.solver.name: unknown solver ''")
+
+
+def test_a_designed_inclinations_nominal_outside_its_bounds_reads_as_plain_numbers(tmp_path):
+    """The angle's nominal value comes from numpy: the message must not print np.float64."""
+    text = oem_text().replace(
+        "  variables:\n",
+        "  variables:\n    - {path: mounts.rear.orientation.euler_deg.y, lower: 10, upper: 15}\n",
+        1,
+    )
+    run = invoke("check", write(tmp_path, "angle.yaml", text))
+    assert_input_error(run, "the nominal value [0] lies outside the bounds [10] .. [15]")
+    assert "np." not in run.stderr

@@ -464,3 +464,21 @@ def test_other_weights_and_limits_share_the_nlp_and_its_solver(folder):
     assert dict(zip(other.tracking.directions, weights, strict=True)) == {
         "x": 1.0, "y": 1.0, "z": 1.5, "rx": 1.0, "ry": 1.0, "rz": 3.0
     }  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "objective, warned",
+    [
+        ("{weight: 0.0}", True),
+        ("{weight: 1.0, weights: {x: 0, y: 0, z: 0, rx: 0, ry: 0, rz: 0}}", True),
+        ("{weight: 1.0, weights: {x: 0, y: 0, z: 0, rx: 0, ry: 0}}", False),  # rz keeps 1
+        ("{weight: 1.0}", False),
+    ],
+)
+def test_an_objective_of_zero_weights_is_warned_of_and_still_runs(tmp_path, objective, warned):
+    from hardening import invoke, oem_text, write
+
+    text = oem_text().replace("decoupling: {weight: 1.0}", f"decoupling: {objective}", 1)
+    run = invoke("check", write(tmp_path, "weights.yaml", text))
+    assert run.exit_code == 0, run.stderr
+    assert ("optimization.objective: every weight is 0" in run.stderr) is warned

@@ -146,12 +146,12 @@ BAD_OPTIMIZATION = {
     "lower above upper": (
         "lower: [28, 112, 109.2]",
         "lower: [58, 112, 109.2]",
-        "optimization.variables[3]: lower [58.0, 112.0, 109.2] exceeds upper",
+        "optimization.variables[3]: lower [58, 112, 109.2] exceeds upper",
     ),
     "initial outside": (
         "upper: [52, 208, 202.8]}",
         "upper: [52, 208, 202.8], initial: [60, 160, 156]}",
-        "optimization.variables[3].initial: initial [60.0, 160.0, 156.0] lies outside the bounds",
+        "optimization.variables[3].initial: initial [60, 160, 156] lies outside the bounds",
     ),
     "nominal outside": (
         "lower: [28, 112, 109.2]",

@@ -398,6 +398,10 @@ class Criterion(ABC):
         """Why the criteria in force may admit no design, if this criterion can tell."""
         return None
 
+    def weighs(self, modes: int) -> bool:
+        """Whether this objective term counts at all (a weight above 0)."""
+        return getattr(self, "weight", 0.0) > 0
+
     def frequency_hint(self) -> float | None:
         """A frequency (Hz) typical of the tracked modes under this criterion, if it has one:
         transcriptions scale their dynamic residuals by it."""

@@ -58,6 +58,11 @@ class Decoupling(Criterion):
             raise InputError(errors)
         return cls(block.weight, tuple(block.weights.items()))
 
+    def weighs(self, modes: int) -> bool:
+        """A weight above 0, and some mode's own weight above 0 (those not given are 1)."""
+        given = [w for _, w in self.weights]
+        return self.weight > 0 and (len(given) < modes or any(w > 0 for w in given))
+
     def mode_weights(self, directions: tuple[str, ...]) -> np.ndarray:
         """w_j of each tracked direction, in the tracking's order."""
         given = dict(self.weights)

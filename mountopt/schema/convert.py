@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import limits, solvers
 from ..criteria import REGISTRY
-from ..criteria.base import Conversion
+from ..criteria.base import Conversion, Section
 from ..errors import InputError
 from ..io.yaml import Document
 from ..problem import (
@@ -317,6 +317,11 @@ def _per_mount(
     ), errors
 
 
+def _listed(values) -> str:
+    """`[1.5, 2]`: plain numbers, whatever their type (not `np.float64(1.5)`)."""
+    return "[" + ", ".join(f"{float(v):g}" for v in values) + "]"
+
+
 def _per_mount_path(where: tuple, key: str, given: dict) -> tuple:
     """The field as written: one number for every mount is the field itself."""
     return where if key == DEFAULT_LIMIT and len(given) == 1 else (*where, key)
@@ -585,14 +590,12 @@ def _design_variable(
         return None, errors
     lower, upper, initial = values["lower"], values["upper"], values["initial"]
     if any(lo > hi for lo, hi in zip(lower, upper, strict=True)):
-        errors.append(((*where,), f"lower {list(lower)} exceeds upper {list(upper)}"))
+        errors.append(((*where,), f"lower {_listed(lower)} exceeds upper {_listed(upper)}"))
     elif any(not lo <= x <= hi for lo, x, hi in zip(lower, initial, upper, strict=True)):
         source = "initial" if spec.initial is not None else "the nominal value"
+        bounds = f"{_listed(lower)} .. {_listed(upper)}"
         errors.append(
-            (
-                (*where, "initial"),
-                f"{source} {list(initial)} lies outside the bounds {list(lower)} .. {list(upper)}",
-            )
+            ((*where, "initial"), f"{source} {_listed(initial)} lies outside the bounds {bounds}")
         )
     prefix = f"mounts.{mount_name}.{field_name}"
     parameters = tuple(prefix if c is None else f"{prefix}.{c}" for c in chosen)
@@ -770,11 +773,18 @@ def _infeasibility_warnings(
         return []
     free = next(v for v in variants if v.name == optimization.variant).free
     modes = len(free.get(powertrain, ()))
-    return [
+    warnings = [
         f"optimization.{c.section.value}.{c.key}: {hint}: no design can be feasible"
         for c in optimization.criteria
         if (hint := c.explain_infeasible(optimization, modes))
     ]
+    objective = [c for c in optimization.criteria if c.section is Section.OBJECTIVE]
+    if not any(c.weighs(modes) for c in objective):
+        warnings.append(
+            "optimization.objective: every weight is 0, so nothing is optimized: a solve "
+            "returns a design that meets the constraints, not the best of any kind"
+        )
+    return warnings
 
 
 def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | None) -> Problem:

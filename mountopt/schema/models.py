@@ -208,7 +208,8 @@ class SearchIn(StrictModel):
     screen: count(0, limits.MAX_SCREEN) = _SEARCH.screen  # type: ignore[valid-type]
     starts: count(1, limits.MAX_STARTS) = _SEARCH.starts  # type: ignore[valid-type]
     hits: Count = _SEARCH.hits
-    tolerance: PositiveNumber = _SEARCH.tolerance
+    # relative: optima this close are one; wider would merge distinct ones
+    tolerance: Annotated[PositiveNumber, Field(le=0.01)] = _SEARCH.tolerance
     seed: Seed = _SEARCH.seed
     time_s: PositiveNumber = _SEARCH.time_s
 

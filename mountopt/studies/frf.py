@@ -7,7 +7,7 @@ one for every element that has none, and the result says which was used.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -42,6 +42,19 @@ def named_excitation(problem: Problem, name: str):
         known = ", ".join(problem.excitations) or "none in the file"
         raise InputError([f"excitation: unknown excitation '{name}' (known: {known})"])
     return problem.excitations[name]
+
+
+def named_variants(problem: Problem, variants: Sequence[str] | None) -> list[str]:
+    """The variants a study runs (default: every one), each known; errors name `variants`."""
+    names = [v.name for v in problem.variants] if variants is None else list(variants)
+    if not names:
+        raise InputError(["variants: choose at least one variant"])
+    for name in names:
+        try:
+            problem.variant(name)
+        except InputError as error:
+            raise error.renamed({"variant": "variants"}) from None
+    return names
 
 
 LOWEST_HZ = 1e-3
@@ -117,14 +130,7 @@ def frequency_response(
         )
         raise InputError([message])
     limits.check_count("points", points, 2, limits.MAX_FRF_POINTS)
-    names = [v.name for v in problem.variants] if variants is None else list(variants)
-    if not names:
-        raise InputError(["variants: choose at least one variant"])
-    for name in names:
-        try:
-            problem.variant(name)
-        except InputError as error:
-            raise error.renamed({"variant": "variants"}) from None
+    names = named_variants(problem, variants)
     damped, note = _damped(problem, loss_factor)
     frequencies = np.linspace(*frequency_range, points)
     responses = [

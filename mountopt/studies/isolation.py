@@ -13,10 +13,9 @@ import numpy as np
 
 from .. import limits
 from ..analysis.isolation import SpeedResponse, speed_response
-from ..errors import InputError
 from ..model import build_system
 from ..problem import OrderExcitation, Problem
-from .frf import damping_note, named_excitation
+from .frf import damping_note, named_excitation, named_variants
 
 DEFAULT_POINTS = 121  # every 20 rpm over 600-3000 rpm
 
@@ -61,11 +60,7 @@ def isolation_study(
 ) -> IsolationStudy:
     chosen = named_excitation(problem, excitation)
     limits.check_count("points", points, 2, limits.MAX_FRF_POINTS)
-    names = [v.name for v in problem.variants] if variants is None else list(variants)
-    if not names:
-        raise InputError(["variants: choose at least one variant"])
-    for name in names:
-        problem.variant(name)
+    names = named_variants(problem, variants)
     results = []
     for name in (progress or (lambda items: items))(names):
         system = build_system(problem, name)
