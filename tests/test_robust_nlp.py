@@ -5,6 +5,7 @@ solves checked by Monte Carlo."""
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
 
@@ -231,3 +232,22 @@ def test_a_robust_oem_optimum_passes_the_monte_carlo(method):
     assert study.monte_carlo.predicted >= 0.99
     if method == "worst_case":
         assert study.monte_carlo.predicted == 1.0  # the linearized rows never leave the box
+
+
+def test_a_robust_solve_without_a_monte_carlo_still_says_what_it_was_robust_against(tmp_path):
+    """`samples: 0` skips the Monte Carlo check of the optimum, not the robust NLP: the
+    report names the tolerances its constraints were made robust against."""
+    from builders import edited_oem
+    from conftest import run_cli
+
+    def robust(document):
+        document["tolerances"] = {"position_mm": 5}
+        document["optimization"]["robust"] = {"method": "worst_case", "samples": 0}
+
+    problem = tmp_path / "robust.yaml"
+    problem.write_text(edited_oem(robust))
+    result = run_cli("solve", problem, "--local", "--json", "--out", tmp_path / "out")
+    assert result.returncode in (0, 1), result.stderr
+    block = json.loads(result.stdout)["robustness"]
+    assert block["samples"] == 0 and block["robust"] is None
+    assert block["parameters"] == 21 and block["tolerances"].startswith("+-5 mm position")

@@ -19,6 +19,7 @@ from ..parallel import Executor
 from ..problem import Problem, RobustMethod, RobustSettings, SearchSettings
 from ..solvers import Status
 from ..studies.robustness import LinearModel, Rates, Robustness, robustness
+from ..transcription.common import setup_tolerances
 from .local import Prepared, Solution
 from .multistart import Progress, explore
 
@@ -147,8 +148,8 @@ def robust_search(
     nominal_study = _checked(problem, found.prepared, nominal, robust, executor)
     robust_rates = robust_study.monte_carlo if robust_study else None
     nominal_rates = nominal_study.monte_carlo if nominal_study else None
-    either = robust_study or nominal_study
-    described, count = (either.tolerances.describe(), len(either.tolerances)) if either else ("", 0)
+    tolerances = setup_tolerances(found.prepared.setup)  # what the robust NLP is built on
+    described, count = tolerances.describe(), len(tolerances)
     check = RobustnessCheck(
         method=robust.method,
         k=robust.k,
