@@ -316,3 +316,17 @@ def test_a_normal_tolerance_whose_tail_reaches_a_negative_stiffness_is_warned_of
     assert np.mean(1 + 0.9 * draws <= 0) == pytest.approx(4.3e-4, rel=0.1)
     narrow = oem_text().replace("distribution: uniform", "distribution: normal", 1)
     assert "negative stiffness" not in invoke("check", write(tmp_path, "n.yaml", narrow)).stderr
+
+
+def test_a_robustness_study_with_no_constraint_to_check_says_so(tmp_path):
+    """Without a band or a separation there is nothing to pass: no "100 %" of nothing."""
+
+    def nothing(document):
+        document["optimization"]["constraints"]["frequency_band_hz"] = None
+        document["optimization"]["constraints"]["min_separation_hz"] = None
+
+    problem = tmp_path / "none.yaml"
+    problem.write_text(edited_oem(nothing))
+    result = run_cli("robustness", problem, "--samples", "100", "--out", tmp_path / "out")
+    assert result.returncode == 0, result.stderr
+    assert "none checked" in result.stdout and "all the checked ones" not in result.stdout

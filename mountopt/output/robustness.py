@@ -107,7 +107,9 @@ def _rate_rows(rates: Rates) -> list[list[str]]:
         ]
         for c in rates.criteria
     ]
-    rows.append(["all of them", "", _percent(rates.pass_rate), "", ""])
+    if not rows:  # every constraint left out (or none): nothing was checked
+        return [["none checked", "", "-", "", ""]]
+    rows.append(["all the checked ones", "", _percent(rates.pass_rate), "", ""])
     return rows
 
 
