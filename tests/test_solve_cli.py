@@ -214,6 +214,9 @@ def test_pareto_writes_the_front(tmp_path):
     assert result.returncode == 0, result.stderr
     document = json.loads(result.stdout)
     assert [p["status"] for p in document["points"]] == ["optimal"] * 4
+    epsilons = [p["epsilon"] for p in document["points"]]
+    assert epsilons[0] is None  # the min-F1 end: F2 unbounded (null, not the text "inf")
+    assert all(isinstance(e, float) and e > 0 for e in epsilons[1:])
     assert (tmp_path / "pareto.png").stat().st_size > 0
     lines = (tmp_path / "pareto.csv").read_text().splitlines()
     assert lines[0].startswith("point,epsilon,status,F1,F2_mm") and len(lines) == 5

@@ -591,7 +591,8 @@ def pareto_document(front: ParetoFront) -> dict[str, Any]:
         "F2_0_mm": front.response_scale_mm,
         "points": [
             {**dict(zip(header, row, strict=True)), "design": point.design}
-            for row, point in zip(rows, front.points, strict=True)
+            | {"epsilon": epsilon if np.isfinite(epsilon) else None}  # null: F2 unbounded
+            for row, point, epsilon in zip(rows, front.points, front.epsilons, strict=True)
         ],
     }
 
