@@ -98,3 +98,20 @@ def test_bad_arguments_exit_2_with_a_clear_message(tmp_path, name):
     assert result.returncode == 2, result.stderr
     assert expected in result.stderr and "Traceback" not in result.stderr
     assert result.stdout == "" and not (tmp_path / "out").exists()
+
+
+def test_local_sensitivity_with_positions_prints_their_derivatives_per_mm(tmp_path):
+    """--positions adds the positions' derivatives: the text's largest one per mode is the
+    CSV's (elasticities of a position would depend on the origin, so per mm)."""
+    import csv
+
+    result = run_cli("sensitivity", OEM, "--positions", "--out", tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "the largest derivatives by the mount positions, per mm" in result.stdout
+    rows = list(csv.DictReader((tmp_path / "sensitivity_local.csv").open()))
+    positions = [
+        r for r in rows if r["response"] == "frequency_y" and ".position." in r["parameter"]
+    ]
+    top = max(positions, key=lambda r: abs(float(r["derivative_per_file_unit"])))
+    name = top["parameter"].removeprefix("mounts.")
+    assert f"{name} {float(top['derivative_per_file_unit']):+.3g}" in result.stdout

@@ -10,7 +10,7 @@ from ..problem import DIRECTIONS, Problem
 from ..studies.frf import FrfStudy, frf_rows
 from ..studies.sensitivity import LocalSensitivity, SobolResult, local_rows, sobol_rows
 from ..studies.sweep import SweepResult, sweep_rows
-from ..units import to_mm
+from ..units import MM, to_mm
 from . import plots
 from .files import csv_text, write_atomic
 from .tables import text_table
@@ -77,10 +77,10 @@ def local_sensitivity_document(result) -> dict:
     }
 
 
-def _top(values: np.ndarray, names, count: int = 3) -> str:
+def _top(values: np.ndarray, names, count: int = 3, spec: str = "+.3f") -> str:
     values = np.nan_to_num(values)
     order = np.argsort(-np.abs(values))[:count]
-    return ", ".join(f"{names[k]} {values[k]:+.3f}" for k in order)
+    return ", ".join(f"{names[k]} {values[k]:{spec}}" for k in order)
 
 
 def format_local_sensitivity(result) -> str:
@@ -98,9 +98,25 @@ def format_local_sensitivity(result) -> str:
         ]
         for a, d in enumerate(result.directions)
     ]
-    return (
-        "\n".join([*lines, text_table(["response", "frequency", "decoupling rate"], rows)]) + "\n"
-    )
+    lines.append(text_table(["response", "frequency", "decoupling rate"], rows))
+    positions = ~result.is_stiffness()
+    if positions.any():  # their elasticity would depend on the origin: per mm instead
+        position_names = [n for n, p in zip(names, positions, strict=True) if p]
+        rows = [
+            [
+                f"mode {d}",
+                _top(result.frequency_derivative[a, positions] * MM, position_names, spec="+.3g"),
+                _top(result.decoupling_derivative[a, positions] * MM, position_names, spec="+.3g"),
+            ]
+            for a, d in enumerate(result.directions)
+        ]
+        lines += [
+            "",
+            "the largest derivatives by the mount positions, per mm (Hz, and rate per mm)",
+            "",
+            text_table(["response", "frequency (Hz/mm)", "decoupling rate (1/mm)"], rows),
+        ]
+    return "\n".join(lines) + "\n"
 
 
 def sobol_document(result) -> dict:
