@@ -22,6 +22,7 @@ from mountopt.analysis.isolation import speed_response
 from mountopt.analysis.modal import analyse
 from mountopt.analysis.response import frequency_responses, load_vector
 from mountopt.dynamic import pchip_slopes
+from mountopt.errors import InputError
 from mountopt.model import build_system
 from mountopt.problem import (
     Amplitude,
@@ -392,3 +393,31 @@ def test_a_table_mount_with_a_static_stiffness_loads_without_a_traceback():
     )
     problem = problem_from_document(yaml.safe_load(text))
     assert problem.mounts[2].static_stiffness is not None
+
+
+def test_table_frequencies_closer_than_a_ten_thousandth_are_refused():
+    """Knots 1e-11 apart: the curve's pieces scale with 1 / h^3, and a legal-looking table
+    gave forces of 1e17 N in a trial (1 % and 0.01 % apart gave 53 N alike). Below 0.01 %
+    the pair is refused, named; 0.01 % itself still loads."""
+    close = TABLE_PROBLEM.replace(
+        "frequency_hz: [1, 10, 30, 100]", "frequency_hz: [1, 10, 10.0000000001, 100]"
+    )
+    with pytest.raises(
+        InputError, match=r"mounts\[2\]\.dynamic\.frequency_hz: 10 and 10\.0000000001 Hz"
+    ):
+        problem_from_document(yaml.safe_load(close))
+    spaced = TABLE_PROBLEM.replace(
+        "frequency_hz: [1, 10, 30, 100]", "frequency_hz: [1, 10, 10.001, 100]"
+    )
+    assert problem_from_document(yaml.safe_load(spaced)).mounts[2].frequency_dependent
+
+
+def test_a_tabulated_loss_factor_above_1_is_warned_of_as_a_constant_one_is():
+    high = TABLE_PROBLEM.replace(
+        "loss_factor: [0.08, 0.10, 0.12, 0.14]", "loss_factor: [0.08, 0.10, 0.12, 5]"
+    )
+    problem = problem_from_document(yaml.safe_load(high))
+    assert any("mounts[2].dynamic.loss_factor: 5 is unusually high" in w for w in problem.warnings)
+    assert not any(
+        "unusually high" in w for w in problem_from_document(yaml.safe_load(TABLE_PROBLEM)).warnings
+    )

@@ -272,3 +272,12 @@ def test_check_verbose_prints_the_resolved_tensor_and_rotation():
     document = json.loads(run_cli("check", PROBLEMS / "nvhteam_123kg.yaml", "--json").stdout)
     rotation = np.array(document["resolved"]["rotations"]["m3"])
     np.testing.assert_allclose(rotation, rotation_matrix(np.radians([0, -10, 0])), atol=1e-12)
+
+
+def test_a_nearly_singular_tensors_small_moment_is_not_printed_as_0():
+    """[[6, 5.99999, 0], [5.99999, 6, 0], [0, 0, 5]] has the moments 1e-5, 5 and 12: the
+    warning names the 1e-5 that breaks the triangle inequality, not a 0.0."""
+    tensor = [[6, 5.99999, 0], [5.99999, 6, 0], [0, 0, 5]]
+    problem = problem_from_document(_with_engine_inertia({"tensor": tensor}))
+    (warning,) = [w for w in problem.warnings if "engine" in w]
+    assert "[1e-05, 5.0, 12.0]" in warning

@@ -317,6 +317,11 @@ def _per_mount(
     ), errors
 
 
+def _flat(values) -> list[float]:
+    """A table's loss factors: one per frequency, or three (u, v, w) per frequency."""
+    return [v for row in values for v in (row if isinstance(row, list | tuple) else (row,))]
+
+
 def _listed(values) -> str:
     """`[1.5, 2]`: plain numbers, whatever their type (not `np.float64(1.5)`)."""
     return "[" + ", ".join(f"{float(v):g}" for v in values) + "]"
@@ -828,6 +833,13 @@ def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | Non
         f"mounts[{i}].loss_factor: {entry.loss_factor:g} is unusually high for rubber (0.05-0.3)"
         for i, entry in enumerate(parsed.mounts)
         if isinstance(entry, RodIn) and entry.loss_factor > 1
+    ]
+    warnings += [
+        f"mounts[{i}].dynamic.loss_factor: {highest:g} is unusually high for rubber (0.05-0.3)"
+        for i, entry in enumerate(parsed.mounts)
+        if isinstance(entry, MountIn)
+        and entry.dynamic is not None
+        and (highest := float(np.max(np.asarray(_flat(entry.dynamic.loss_factor), float)))) > 1
     ]
     warnings += [
         w

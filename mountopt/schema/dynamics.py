@@ -31,6 +31,9 @@ def _loss_rows(values: list) -> tuple[tuple[float, float, float], ...]:
     )
 
 
+CLOSEST_KNOTS = 1.0001  # the least ratio of neighbouring table frequencies
+
+
 def _table(where: tuple, table: DynamicIn) -> tuple[DynamicTable | None, Problems]:
     count = len(table.frequency_hz)
     errors: Problems = []
@@ -38,8 +41,17 @@ def _table(where: tuple, table: DynamicIn) -> tuple[DynamicTable | None, Problem
         if len(getattr(table, key)) != count:
             message = f"expected {count} entries, one per frequency, got {len(getattr(table, key))}"
             errors.append(((*where, key), message))
-    if np.any(np.diff(table.frequency_hz) <= 0):
+    frequencies = np.asarray(table.frequency_hz, float)
+    if np.any(np.diff(frequencies) <= 0):
         errors.append(((*where, "frequency_hz"), "the frequencies must increase strictly"))
+    elif np.any(frequencies[1:] / frequencies[:-1] < CLOSEST_KNOTS):
+        k = int(np.argmin(frequencies[1:] / frequencies[:-1]))
+        message = (
+            f"{frequencies[k]:.12g} and {frequencies[k + 1]:.12g} Hz are less than "
+            f"{100 * (CLOSEST_KNOTS - 1):g} % apart: the curve through them would be "
+            "ill-conditioned (its pieces scale with 1 / spacing^3); merge or space them"
+        )
+        errors.append(((*where, "frequency_hz"), message))
     stiffness = np.array(table.stiffness, float)
     if not errors and np.any(stiffness <= 0):
         message = "every tabulated stiffness must be above 0 (the curve is scaled by its first row)"

@@ -189,7 +189,10 @@ def inertia_findings(inertia: tuple[float, ...], form: str) -> tuple[str | None,
         )
         return message, None
     if given == 1:
-        principal = np.round(np.linalg.eigvalsh(tensor), 4).tolist()
+        principal = [  # 4 decimals, and small moments to 4 digits: not rounded to 0
+            round(float(v), 4) if abs(v) >= 1 else float(f"{v:.4g}")
+            for v in np.linalg.eigvalsh(tensor)
+        ]
         hint = f"; {flip} they would not: {_sign_hint(form)}" if plausible else ""
         return None, (
             f"the principal moments {principal} break the triangle inequality (I1 + I2 >= I3), "
