@@ -102,6 +102,25 @@ def _variant_warnings(
     return [w for n in chosen if n in known for w in _system_warnings(build_system(problem, n))]
 
 
+def _held_excitation_loads(problem: Problem, name: str, names: list[str] | None) -> list[str]:
+    """An excitation's loads on a body that a variant holds: they move nothing there."""
+    from .model import build_system
+
+    loads = getattr(problem.excitations.get(name), "loads", ())
+    chosen = names or [v.name for v in problem.variants]
+    known = {v.name for v in problem.variants}
+    warnings = []
+    for variant in (n for n in chosen if n in known):
+        free = {body for body, _ in build_system(problem, variant).dofs}
+        warnings += [
+            f"excitations.{name}.loads.{load.body}: '{load.body}' is held in variant "
+            f"'{variant}', so this load moves nothing there"
+            for load in loads
+            if load.body not in free
+        ]
+    return warnings
+
+
 def _load(path: str) -> Problem:
     from .schema import load_problem
 
@@ -794,6 +813,7 @@ def frf(
 
     loaded = _load(problem)
     _warn(_variant_warnings(loaded, _names(variants)))
+    _warn(_held_excitation_loads(loaded, excitation, _names(variants)))
     with _results(_out(out, problem)) as results:
         study = frf_study.frequency_response(
             loaded,

@@ -131,3 +131,31 @@ def test_a_static_deflection_beyond_a_linear_analysis_is_warned_of(tmp_path):
     held = write(tmp_path, "oem.yaml", edited_oem(lambda d: None))
     run = invoke("static", held, "--variant", "6dof", "--case", "curb", "--out", tmp_path / "h")
     assert run.exit_code == 0 and "far beyond" not in run.stderr
+
+
+def test_loads_on_a_held_body_are_warned_of_with_their_own_field(tmp_path):
+    """In the 6-DOF variant the car body is held: the idle excitation's and a load case's
+    loads on it move nothing, and the warnings name where they are written."""
+
+    def on_the_body(document):
+        document["excitations"]["idle"]["loads"] = {"body": {"force": [0, 0, 100]}}
+        document["load_cases"]["curb"] = {"torque": {"body": "body", "moment": 200}}
+
+    problem = write(tmp_path, "held.yaml", edited_oem(on_the_body))
+    run = invoke(
+        "frf",
+        problem,
+        "--excitation",
+        "idle",
+        "--variants",
+        "6dof",
+        "--points",
+        "3",
+        "--out",
+        tmp_path / "frf",
+    )
+    assert run.exit_code == 0, run.stderr
+    assert "excitations.idle.loads.body: 'body' is held in variant '6dof'" in run.stderr
+    run = invoke("static", problem, "--variant", "6dof", "--case", "curb", "--out", tmp_path / "s")
+    assert run.exit_code == 0, run.stderr
+    assert "load_cases.curb: its load on 'body' acts on a body held" in run.stderr

@@ -45,9 +45,9 @@ def load_vector(system: System, case: LoadCase) -> np.ndarray:
 def held_loads(system: System, cases: Sequence[LoadCase]) -> list[str]:
     """Warnings for point loads on bodies the variant holds in every DOF: they are reacted."""
     free = {body for body, _ in system.dofs}
-    return [
-        f"load_cases.{case.name}.loads.{load.body}: '{load.body}' is held in variant "
-        f"'{system.variant.name}', so this load is reacted where it acts"
+    return [  # the case, not a sub-field: a point load and a crank torque both land here
+        f"load_cases.{case.name}: its load on '{load.body}' acts on a body held in variant "
+        f"'{system.variant.name}', so it is reacted where it acts"
         for case in cases
         for load in case.loads
         if load.body not in free
