@@ -247,11 +247,13 @@ def compare(problem: str, out: str | None, as_json: bool) -> None:
     from .model import build_system
     from .output import modes as output
     from .studies import compare_variants
+    from .studies.compare import unconverged_warnings
 
     loaded = _load(problem)
     with _results(_out(out, problem)) as results:
         _warn([w for v in loaded.variants for w in _system_warnings(build_system(loaded, v))])
         comparisons = compare_variants(loaded)
+        _warn(unconverged_warnings(comparisons))
         written = results.final(output.write_compare(loaded, comparisons, results.stage))
     _emit(
         output.comparison_document(loaded, comparisons),

@@ -164,3 +164,16 @@ def test_a_sobol_sample_too_small_to_say_much_is_warned_of():
     rough = sobol_sensitivity(problem, samples=2)
     (warning,) = rough_indices(rough)
     assert warning.startswith(f"samples: with {rough.samples:,} model runs")
+
+
+def test_compare_warns_where_a_variants_modes_did_not_converge():
+    """`modes` marks frequency-dependent modes whose fixed point did not converge; compare
+    warns of the same instead of printing them as results."""
+    from mountopt.analysis.dynamic_modes import StiffnessAt, StiffnessEvaluation
+    from mountopt.studies.compare import VariantModes, unconverged_warnings
+
+    done = StiffnessEvaluation(StiffnessAt.OWN_FREQUENCY, iterations=3, residual_hz=1e-11)
+    stuck = StiffnessEvaluation(StiffnessAt.OWN_FREQUENCY, iterations=50, unconverged=(2,))
+    comparisons = [VariantModes("a", 6, (), done), VariantModes("b", 6, (), stuck)]
+    (warning,) = unconverged_warnings(comparisons)
+    assert warning.startswith("variant b: ") and "NOT CONVERGED: mode(s) 3" in warning

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..analysis.dynamic_modes import StiffnessEvaluation
 from ..analysis.modal import analyse, body_modes
 from ..errors import InputError
 from ..model import build_system
@@ -36,6 +37,7 @@ class VariantModes:
     variant: str
     dof: int
     modes: tuple[ComparedMode, ...]
+    stiffness: StiffnessEvaluation = field(default_factory=StiffnessEvaluation)  # where K was
 
 
 def compare_variants(problem: Problem) -> list[VariantModes]:
@@ -67,10 +69,19 @@ def compare_variants(problem: Problem) -> list[VariantModes]:
             )
             for tracked in body_modes(result, problem.powertrain)
         )
-        comparisons.append(VariantModes(variant.name, system.size, modes))
+        comparisons.append(VariantModes(variant.name, system.size, modes, result.stiffness))
     if not comparisons:
         raise InputError([f"variants: no variant frees the powertrain '{problem.powertrain}'"])
     return comparisons
+
+
+def unconverged_warnings(comparisons: list[VariantModes]) -> list[str]:
+    """The variants whose frequency-dependent modes did not all converge, as `modes` says."""
+    return [
+        f"variant {c.variant}: {c.stiffness.describe()}"
+        for c in comparisons
+        if not c.stiffness.converged
+    ]
 
 
 def compare_mode_shapes(problem: Problem):
