@@ -421,3 +421,37 @@ def test_a_tabulated_loss_factor_above_1_is_warned_of_as_a_constant_one_is():
     assert not any(
         "unusually high" in w for w in problem_from_document(yaml.safe_load(TABLE_PROBLEM)).warnings
     )
+
+
+UNDAMPED_FLUID = """
+name: an undamped hydraulic mount (from a hostile-input trial)
+bodies:
+  engine: {mass: 150, cg: [0, 0, 0], inertia: {tensor: [[6, 0.2, 0], [0.2, 4, 0], [0, 0, 5]]}}
+mounts:
+  - {name: left, connects: [engine, ground], position: [0, -350, 150], stiffness: [100, 150, 200],
+     loss_factor: 0.1}
+  - {name: right, connects: [engine, ground], position: [0, 350, 150], stiffness: [100, 150, 200],
+     loss_factor: 0.1, hydraulic: {axis: w, k_f: 436.95, m_e: 62.8, c_e: 0}}
+  - {name: rear, connects: [engine, ground], position: [300, 0, -100], stiffness: [100, 150, 200],
+     loss_factor: 0.1}
+"""
+
+
+def test_two_modes_on_one_fixed_point_are_not_both_called_converged():
+    """An undamped hydraulic mount (c_e = 0): its pole let two iterations fall onto the same
+    eigenpair, and both were reported as converged modes (the same frequency and energy row,
+    the x mode missing). The second is now marked not converged, as `modes` says."""
+    from mountopt.analysis.modal import mac
+
+    system = build_system(problem_from_document(yaml.safe_load(UNDAMPED_FLUID)))
+    result = analyse(system)
+    frequencies, shapes, mass = result.frequencies_hz, result.shapes, system.matrices().mass
+    pairs = [
+        (i, j)
+        for i in range(len(frequencies))
+        for j in range(i + 1, len(frequencies))
+        if abs(frequencies[i] - frequencies[j]) < 1e-9 * frequencies[i]
+        and mac(mass, shapes[:, i], shapes[:, j : j + 1])[0] > 0.99
+    ]
+    assert pairs, "the trial's case: two modes on one eigenpair"
+    assert all(j in result.stiffness.unconverged for _, j in pairs)

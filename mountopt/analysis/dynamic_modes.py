@@ -171,6 +171,19 @@ def _iterate(system: System, p: np.ndarray, mass, inverse, f, shapes) -> _Iterat
     return state
 
 
+def _taken_twice(mass: np.ndarray, state: _Iteration) -> np.ndarray:
+    """The modes whose fixed point another mode reached first: the same frequency and the
+    same shape (MAC above 0.99). Two modes cannot be one eigenpair; where a fluid's pole lets
+    two iterations fall into one solution (an undamped hydraulic mount), the second has not
+    found its own, and is reported as not converged."""
+    mac = (state.shapes.T @ mass @ state.shapes) ** 2  # the shapes are mass-normalized
+    close = np.abs(state.image[:, None] - state.image[None, :]) <= TOLERANCE * np.maximum(
+        1.0, state.image[:, None]
+    )
+    same = np.triu((mac > 0.99) & close, k=1)  # each pair once: (first, second)
+    return same.any(axis=0)
+
+
 def own_frequency_modes(
     system: System, p: np.ndarray, start: tuple[np.ndarray, np.ndarray] | None = None
 ) -> DynamicModes:
@@ -192,6 +205,7 @@ def own_frequency_modes(
             given / np.sqrt(np.einsum("kj,kl,lj->j", given, mass, given)),
         )
     state = _iterate(system, p, mass, inverse, f, shapes)
+    state.done &= ~_taken_twice(mass, state)
     order = np.argsort(state.image, kind="stable")
     others = other_solutions(system, p, inverse, state.image, state.curve)
     evaluation = StiffnessEvaluation(
