@@ -193,11 +193,11 @@ def _paired_target(
 
 
 ABOVE_IMPORTS = (
-    "above the bare imports: mountopt's own modules (about 60 on this path, about 0.17 s, "
-    "measured apart: creating about 150 frozen dataclasses, about 100 of them ours, takes "
-    "about 75 ms of it, because Python 3.11 compiles each generated method on its own, about "
-    "0.5 ms a class; the 43 pydantic models of the file's blocks about 15 ms) and the work "
-    "({work}); `python -X importtime` shows the modules"
+    "above the bare imports: mountopt's own modules and what they load of the libraries "
+    "(about 60 modules on this path, about 0.17 s measured apart, with pydantic's schema "
+    "machinery; creating about 150 frozen dataclasses, about 100 of them ours, takes about "
+    "75 ms of it, because Python 3.11 compiles each generated method on its own, about 0.5 ms "
+    "a class) and the work ({work}); `python -X importtime` shows the modules"
 )
 
 
