@@ -17,6 +17,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from ..errors import InputError
 from ..instructions import batch_evaluate, instructions
 from ..model import Matrices, System
 from .dynamic_modes import StiffnessEvaluation, dynamic_modes
@@ -221,6 +222,21 @@ def mac(mass: np.ndarray, shape: np.ndarray, shapes: np.ndarray) -> np.ndarray:
 def unheld_directions(system: System, p: np.ndarray | None = None) -> list[str]:
     """Free DOFs along which K is singular: no element holds them (zero-frequency modes)."""
     return singular_directions(system.matrices(p).stiffness, system.dof_labels)
+
+
+def require_held(
+    stiffness: np.ndarray, dof_labels: tuple[str, ...], analysis: str, variant: str
+) -> None:
+    """An error naming the mounts where a DOF of `stiffness` is held by no element: `analysis`
+    (a static response, a ratio to a zero frequency) does not exist there."""
+    unheld = singular_directions(stiffness, dof_labels)
+    if unheld:
+        raise InputError(
+            [
+                f"mounts: {analysis} of variant '{variant}' needs every free DOF held by an "
+                f"element; nothing holds {', '.join(unheld)}"
+            ]
+        )
 
 
 def singular_directions(stiffness: np.ndarray, dof_labels: tuple[str, ...]) -> list[str]:

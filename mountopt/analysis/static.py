@@ -13,11 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
 from ..instructions import batch_evaluate
 from ..model import System
 from ..problem import AXES, DIRECTIONS, Limit, LoadCase
-from .modal import reduced_function, singular_directions
+from .modal import reduced_function, require_held
 
 LIMIT_TOLERANCE = 1e-6  # relative: |value| <= limit (1 + tolerance) is within the limit
 
@@ -65,14 +64,7 @@ def load_matrix(system: System, cases: Sequence[LoadCase]) -> np.ndarray:
 
 def check_held(system: System, static_stiffness: np.ndarray) -> None:
     """An error naming the variant when some free DOF is held by no element (K_s singular)."""
-    unheld = singular_directions(static_stiffness, system.dof_labels)
-    if unheld:
-        raise InputError(
-            [
-                f"mounts: the static analysis of variant '{system.variant.name}' needs every "
-                f"free DOF held by an element; nothing holds {', '.join(unheld)}"
-            ]
-        )
+    require_held(static_stiffness, system.dof_labels, "the static analysis", system.variant.name)
 
 
 @dataclass(frozen=True)

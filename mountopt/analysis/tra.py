@@ -27,7 +27,7 @@ import numpy as np
 from ..errors import InputError
 from ..model import System
 from ..problem import DIRECTIONS, Problem
-from .modal import analyse_matrices, mac, singular_directions
+from .modal import analyse_matrices, mac, require_held
 
 CRANK_AXIS_FIELD = "powertrain.crank_axis"
 
@@ -159,16 +159,12 @@ def analyse_tra(system: System, p: np.ndarray | None = None) -> TraResult:
     body = problem.body(problem.powertrain)
     matrices = system.matrices(p)
     block = np.ix_(rows, rows)
-    labels = tuple(system.dof_labels[r] for r in rows)
-    unheld = singular_directions(matrices.static_stiffness[block], labels)
-    if unheld:
-        raise InputError(
-            [
-                f"mounts: the eTRA (the powertrain's static turn under a crank torque) needs "
-                f"every DOF of '{body.name}' held by an element in variant "
-                f"'{system.variant.name}'; nothing holds {', '.join(unheld)}"
-            ]
-        )
+    require_held(
+        matrices.static_stiffness[block],
+        tuple(system.dof_labels[r] for r in rows),
+        f"the eTRA (the static turn of '{body.name}' under a crank torque)",
+        system.variant.name,
+    )
     tra = torque_roll_axis(body.inertia_tensor(), crank)
     shape = np.zeros(system.size)
     shape[rows] = tra_shape(tra)

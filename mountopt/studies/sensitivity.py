@@ -17,19 +17,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import limits
-from ..analysis.modal import (
-    analyse,
-    batch_analysis,
-    batch_body_modes,
-    body_modes,
-)
+from ..analysis.modal import analyse, batch_analysis, batch_body_modes, body_modes
 from ..design import design_space
 from ..errors import InputError
 from ..model import System, build_system
 from ..parallel import Executor, InProcess
 from ..problem import AXES, LOCAL_AXES, DesignVariable, Problem
 from ..units import FILE_UNITS, N_PER_MM
-from .sweep import powertrain_mounts, require_held, tracked_system
+from .sweep import powertrain_mounts, require_modes_held, tracked_system
 
 TWO_PI = 2 * np.pi
 
@@ -110,7 +105,7 @@ def local_sensitivity(
 ) -> LocalSensitivity:
     system = tracked_system(problem, variant)
     constant_stiffness(system, "local")
-    require_held(system, "local sensitivity")  # a zero mode has no elasticity (k / f) df / dk
+    require_modes_held(system, "the local sensitivity")  # a zero mode has no (k / f) df / dk
     names = _parameter_names(problem, include_positions)
     indices = [system.parameters.index(n) for n in names]
     result = analyse(system)

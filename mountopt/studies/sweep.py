@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import limits
-from ..analysis.modal import analyse, body_modes, mac, unheld_directions
+from ..analysis.modal import analyse, body_modes, mac, require_held
 from ..errors import InputError
 from ..model import System, build_system
 from ..parallel import Executor, InProcess
@@ -74,17 +74,9 @@ def tracked_system(problem: Problem, variant: str | None) -> System:
     return system
 
 
-def require_held(system: System, study: str) -> None:
-    """An error naming the mounts where a free DOF is held by no element: the study's ratios
-    and derivatives of a zero-frequency mode do not exist."""
-    unheld = unheld_directions(system)
-    if unheld:
-        raise InputError(
-            [
-                f"mounts: the {study} of variant '{system.variant.name}' needs every free DOF "
-                f"held by an element; nothing holds {', '.join(unheld)}"
-            ]
-        )
+def require_modes_held(system: System, study: str) -> None:
+    """No zero-frequency mode: the study's ratios to and derivatives of one do not exist."""
+    require_held(system.matrices().stiffness, system.dof_labels, study, system.variant.name)
 
 
 def check_factors(factors: Iterable[float]) -> tuple[float, ...]:
@@ -146,7 +138,7 @@ def stiffness_sweep(
     )
     axes = check_choices("directions", directions, LOCAL_AXES, "direction")
     system = tracked_system(problem, variant)
-    require_held(system, "stiffness sweep (f / f nominal)")
+    require_modes_held(system, "the stiffness sweep (f / f nominal)")
     reference = analyse(system)
     tracked = body_modes(reference, problem.powertrain)
     shapes = reference.shapes[:, [t.mode_index for t in tracked]]
