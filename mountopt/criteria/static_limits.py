@@ -57,11 +57,15 @@ def _limited(limits: tuple[Limit, ...], names: tuple[str, ...]) -> tuple[tuple[i
     )
 
 
+def _carrying(system, p: np.ndarray) -> np.ndarray:
+    """Which elements carry load in the variant: one between two held bodies deflects by
+    nothing, whatever the design."""
+    return np.any(system.local_deflections(p)[0], axis=(1, 2))
+
+
 def _carried(setup: Setup, limits: tuple[Limit, ...]) -> tuple[Limit, ...]:
-    """The limits of the elements that carry load in the variant: one between two held bodies
-    deflects by nothing, whatever the design (its NLP rows would be empty)."""
-    maps = setup.system.local_deflections(setup.system.parameters.nominal)[0]
-    carrying = np.any(maps, axis=(1, 2))
+    """The limits of the elements that carry load (the others' NLP rows would be empty)."""
+    carrying = _carrying(setup.system, setup.system.parameters.nominal)
     return tuple(limit if carrying[e] else None for e, limit in enumerate(limits))
 
 
@@ -186,7 +190,7 @@ class StaticLimits(Criterion):
         responses = statics.responses(load_matrix(setup.system, problem.load_cases))
         deflections = np.einsum("seak,skc->seac", statics.local_maps, responses)
         forces = statics.static_local[..., None] * deflections
-        carrying = np.any(setup.system.local_deflections(batch.parameters[0])[0], axis=(1, 2))
+        carrying = _carrying(setup.system, batch.parameters[0])
         limits = problem.limits
         margins = _batch_margins(deflections, limits.deflection, carrying)
         margins += _batch_margins(forces, limits.force, carrying)
