@@ -43,7 +43,7 @@ from ..problem import (
 from ..tolerances import robust_obstacles
 from ..units import FILE_UNITS, MM, N_PER_MM, STANDARD_GRAVITY
 from . import forms
-from .dynamics import hydraulic_warning, mount_dynamics
+from .dynamics import hydraulic_warning, mount_dynamics, table_loss_warning
 from .excitations import excitations as excitation_blocks
 from .messages import located
 from .models import (
@@ -317,11 +317,6 @@ def _per_mount(
     ), errors
 
 
-def _flat(values) -> list[float]:
-    """A table's loss factors: one per frequency, or three (u, v, w) per frequency."""
-    return [v for row in values for v in (row if isinstance(row, list | tuple) else (row,))]
-
-
 def _listed(values) -> str:
     """`[1.5, 2]`: plain numbers, whatever their type (not `np.float64(1.5)`)."""
     return "[" + ", ".join(f"{float(v):g}" for v in values) + "]"
@@ -352,6 +347,9 @@ def _tolerance_warnings(parsed: ProblemIn) -> list[str]:
     return wide_ones + _negative_stiffness_warnings(spec)
 
 
+NEGATIVE_SHARE_WARNED = 1e-6  # the share of samples with a negative stiffness warned of
+
+
 def _negative_stiffness_warnings(spec: TolerancesIn) -> list[str]:
     """A normal tolerance read as 3 sigma reaches past -100 % in its tail: a negative
     stiffness, a mode at 0 Hz in those samples."""
@@ -370,9 +368,6 @@ def _negative_stiffness_warnings(spec: TolerancesIn) -> list[str]:
                 f"about {100 * share:.2g} % of the samples (those give a mode at 0 Hz)"
             )
     return warnings
-
-
-NEGATIVE_SHARE_WARNED = 1e-6
 
 
 def _tolerances(parsed: ProblemIn, mounts: list[Mount]) -> tuple[Tolerances | None, Problems]:
@@ -835,11 +830,11 @@ def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | Non
         if isinstance(entry, RodIn) and entry.loss_factor > 1
     ]
     warnings += [
-        f"mounts[{i}].dynamic.loss_factor: {highest:g} is unusually high for rubber (0.05-0.3)"
+        f"mounts[{i}].dynamic.loss_factor: {warning}"
         for i, entry in enumerate(parsed.mounts)
         if isinstance(entry, MountIn)
         and entry.dynamic is not None
-        and (highest := float(np.max(np.asarray(_flat(entry.dynamic.loss_factor), float)))) > 1
+        and (warning := table_loss_warning(entry.dynamic))
     ]
     warnings += [
         w

@@ -31,6 +31,12 @@ def _loss_rows(values: list) -> tuple[tuple[float, float, float], ...]:
     )
 
 
+def table_loss_warning(table: DynamicIn) -> str | None:
+    """A tabulated loss factor above 1, as a constant one is warned of."""
+    highest = max(max(row) for row in _loss_rows(table.loss_factor))
+    return f"{highest:g} is unusually high for rubber (0.05-0.3)" if highest > 1 else None
+
+
 CLOSEST_KNOTS = 1.0001  # the least ratio of neighbouring table frequencies
 
 
