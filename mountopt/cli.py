@@ -90,35 +90,35 @@ def _system_warnings(system: System) -> list[str]:
     ]
 
 
-def _variant_warnings(
+def _chosen_systems(
     problem: Problem, names: list[str] | None, first_only: bool = False
-) -> list[str]:
-    """The free DOFs no element holds in each named variant (default: every variant, or the
-    first); an unknown name is the command's own error to report."""
+) -> list[System]:
+    """The systems of the named variants (default: every variant, or the first); an unknown
+    name is left out, the command's own error to report."""
     from .model import build_system
 
     chosen = names or [v.name for v in problem.variants][: 1 if first_only else None]
     known = {v.name for v in problem.variants}
-    return [w for n in chosen if n in known for w in _system_warnings(build_system(problem, n))]
+    return [build_system(problem, n) for n in chosen if n in known]
+
+
+def _variant_warnings(
+    problem: Problem, names: list[str] | None, first_only: bool = False
+) -> list[str]:
+    """The free DOFs no element holds in each chosen variant."""
+    return [w for s in _chosen_systems(problem, names, first_only) for w in _system_warnings(s)]
 
 
 def _held_excitation_loads(problem: Problem, name: str, names: list[str] | None) -> list[str]:
     """An excitation's loads on a body that a variant holds: they move nothing there."""
-    from .model import build_system
-
     loads = getattr(problem.excitations.get(name), "loads", ())
-    chosen = names or [v.name for v in problem.variants]
-    known = {v.name for v in problem.variants}
-    warnings = []
-    for variant in (n for n in chosen if n in known):
-        free = {body for body, _ in build_system(problem, variant).dofs}
-        warnings += [
-            f"excitations.{name}.loads.{load.body}: '{load.body}' is held in variant "
-            f"'{variant}', so this load moves nothing there"
-            for load in loads
-            if load.body not in free
-        ]
-    return warnings
+    return [
+        f"excitations.{name}.loads.{load.body}: '{load.body}' is held in variant "
+        f"'{system.variant.name}', so this load moves nothing there"
+        for system in _chosen_systems(problem, names)
+        for load in loads
+        if load.body not in {body for body, _ in system.dofs}
+    ]
 
 
 def _load(path: str) -> Problem:
@@ -244,14 +244,13 @@ def compare(problem: str, out: str | None, as_json: bool) -> None:
     direction, beside the file's `reference` values and our deviation from them. For
     problems/oem.yaml this is the paper's Table 7 next to ours.
     """
-    from .model import build_system
     from .output import modes as output
     from .studies import compare_variants
     from .studies.compare import unconverged_warnings
 
     loaded = _load(problem)
     with _results(_out(out, problem)) as results:
-        _warn([w for v in loaded.variants for w in _system_warnings(build_system(loaded, v))])
+        _warn(_variant_warnings(loaded, None))
         comparisons = compare_variants(loaded)
         _warn(unconverged_warnings(comparisons))
         written = results.final(output.write_compare(loaded, comparisons, results.stage))
