@@ -482,3 +482,16 @@ def test_an_objective_of_zero_weights_is_warned_of_and_still_runs(tmp_path, obje
     run = invoke("check", write(tmp_path, "weights.yaml", text))
     assert run.exit_code == 0, run.stderr
     assert ("optimization.objective: every weight is 0" in run.stderr) is warned
+
+
+def test_a_whole_rate_minimum_warns_at_load_and_explains_the_failed_solve(tmp_path):
+    """A 100 % rate is met only by a mode with no motion in any other DOF: legal, warned, and
+    the reason repeated where the solve ends infeasible. 0.99 is only demanding: no warning."""
+    whole = oem_with(tmp_path, "    min_decoupling: {default: 0.8, rz: 1.0}\n")
+    warned = [w for w in whole.warnings if w.startswith("optimization.constraints.min_decoupling")]
+    assert len(warned) == 1 and "a rate of 100 % (rz)" in warned[0], whole.warnings
+    nearly = oem_with(tmp_path, "    min_decoupling: {default: 0.8, rz: 0.99}\n")
+    assert not [w for w in nearly.warnings if "min_decoupling" in w]
+    solution = solve(prepare(whole))
+    assert solution.status != "optimal"
+    assert "a rate of 100 % (rz)" in solution.message

@@ -5,6 +5,7 @@ and a verified solve that keeps every engine mode clear of the wheel hop."""
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -192,3 +193,25 @@ def test_clear_of_is_checked_on_the_distance_whichever_side_a_mode_lies(prepared
     flipped = tuple(replaced(p, side=-p.side) for p in criterion.pairs(setup))
     monkeypatch.setattr(ClearOf, "pairs", lambda self, setup: flipped)
     assert criterion.check(analysis, setup).value == pytest.approx(expected, abs=1e-12)
+
+
+def test_a_margin_past_the_band_is_named_with_the_start_frequency_of_the_other_mode(vehicle):
+    """Each engine mode keeps its side of the wheel hop within one solve: with a 25 Hz margin
+    and the band 7-18 Hz neither side has room, and the failed solve's message says why, from
+    the start's wheel-hop frequency (the analysis, not the NLP)."""
+    settings = vehicle.optimization
+    wide = ClearOf(tuple(replace(c, margin_hz=25.0) for c in settings.criterion(ClearOf).clearances))
+    problem = replace(vehicle, optimization=settings.with_criterion(wide))
+    prepared = optimize.prepare(problem)
+    start = prepared.setup.at_start
+    hop = start.other("wheel_fl.z").frequency_hz
+    above = [m.direction for m in start.modes if m.frequency_hz >= hop]
+    assert above and len(above) < len(start.modes)  # both sides have modes
+    solution = optimize.solve(prepared)
+    assert solution.status is not Status.OPTIMAL
+    assert f"clear of wheel_fl.z by 25 Hz: that mode is at {hop:.4g} Hz" in solution.message
+    assert f"({', '.join(above)}) would need {hop + 25:.4g} Hz or more" in solution.message
+
+
+def test_the_files_margins_leave_room_on_each_side(prepared):
+    assert prepared.settings.criterion(ClearOf).explain_at_start(prepared.setup) is None

@@ -395,7 +395,17 @@ class Criterion(ABC):
         return None
 
     def explain_infeasible(self, settings: Optimization, modes: int) -> str | None:
-        """Why the criteria in force may admit no design, if this criterion can tell."""
+        """Why the criteria in force admit no design, if this criterion can tell for sure."""
+        return None
+
+    def caution(self, settings: Optimization, modes: int) -> str | None:
+        """Why a legal block makes a feasible design unlikely, if it does (a warning at load;
+        repeated in a failed solve's message)."""
+        return None
+
+    def explain_at_start(self, setup: Setup) -> str | None:
+        """Why the solve from the setup's start design may find no feasible point, if this
+        criterion can tell from that start (a failed solve's message)."""
         return None
 
     def weighs(self, modes: int) -> bool:

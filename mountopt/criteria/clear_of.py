@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..schema.fields import Direction, Name, NonNegativeNumber, StrictModel
+from .band import Band
 from .base import (
     Block,
     Check,
@@ -144,6 +145,38 @@ class ClearOf(Criterion):
             data={"sides": np.array([float(p.side) for p in pairs])},
             bounds={"clear_of": (margins, np.full(len(margins), np.inf))},
         )
+
+    def explain_at_start(self, setup: Setup) -> str | None:
+        """A margin that leaves a start side no room: every mode keeps its side of the other
+        mode within one solve, so one whose side reaches past the band (or below 0 Hz) cannot
+        be placed while the other mode stays near its start frequency."""
+        band = setup.settings.criterion(Band)
+        lower, upper = (band.lower_hz, band.upper_hz) if band else (0.0, np.inf)
+        start = setup.at_start
+        reasons = []
+        for clearance in self.clearances:
+            other, margin = start.other(clearance.mode).frequency_hz, clearance.margin_hz
+            above = [m.direction for m in start.modes if m.frequency_hz >= other]
+            below = [m.direction for m in start.modes if m.frequency_hz < other]
+            sides = []
+            if above and other + margin > upper:
+                sides.append(
+                    f"the modes above it ({', '.join(above)}) would need {other + margin:.4g} Hz"
+                    f" or more, above the band's {upper:g} Hz"
+                )
+            if below and other - margin < max(lower, 0.0):
+                edge = f"the band's {lower:g} Hz" if band else "0 Hz"
+                sides.append(
+                    f"the modes below it ({', '.join(below)}) would need {other - margin:.4g} Hz"
+                    f" or less, below {edge}"
+                )
+            if sides:
+                reasons.append(
+                    f"clear of {clearance.mode} by {margin:g} Hz: that mode is at {other:.4g} Hz "
+                    f"at the start, so, while it stays near there, " + ", and ".join(sides)
+                    + " (each mode keeps its side within one solve)"
+                )
+        return "; ".join(reasons) or None
 
     def check(self, analysis, setup: Setup) -> Check:
         pairs = self.pairs(setup)

@@ -99,6 +99,17 @@ class MinDecoupling(Criterion):
             f" ({', '.join(others)})" if others else ""
         )
 
+    def caution(self, settings, modes: int) -> str | None:
+        whole = [d for d, value in self.minimum if value >= 1.0]
+        if not whole:
+            return None
+        return (
+            f"a rate of 100 % ({', '.join(whole)}) means a mode with no motion in any other "
+            "direction, which only an exactly symmetric layout gives: the NLP can meet it at "
+            "such a design alone, so expect the solve to be infeasible; a minimum such as 0.95 "
+            "asks for a nearly pure mode"
+        )
+
     def batch_check(self, batch, setup: Setup) -> BatchCheck:
         rates = batch.rates[:, list(self.structure(setup))]
         return BatchCheck.of_margins(self, rates - self.values)

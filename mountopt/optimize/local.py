@@ -387,8 +387,20 @@ def _relabelled(analysis: DesignAnalysis) -> list[str]:
     ]
 
 
-def _hints(settings: Optimization, modes: int) -> list[str]:
-    return [h for c in settings.criteria if (h := c.explain_infeasible(settings, modes))]
+def _hints(prepared: Prepared) -> list[str]:
+    """What the criteria can tell of why a solve found no feasible design."""
+    settings, modes = prepared.settings, len(prepared.tracking)
+    hints = [
+        hint
+        for c in settings.criteria
+        for hint in (
+            c.explain_infeasible(settings, modes),
+            c.caution(settings, modes),
+            c.explain_at_start(prepared.setup),
+        )
+        if hint
+    ]
+    return list(dict.fromkeys(hints))
 
 
 def verify(
@@ -407,7 +419,7 @@ def verify(
         message = "; ".join(
             [
                 run.message or f"{run.solver} failed",
-                *_hints(prepared.settings, len(prepared.tracking)),
+                *_hints(prepared),
             ]
         )
         return _solution(prepared, run, design, prepared.initial, build_s, run.status, message)
@@ -426,7 +438,7 @@ def verify(
     if problems:
         message = f"{run.return_status}; verification: " + "; ".join(problems)
     if status is not Status.OPTIMAL:
-        message = "; ".join([message, *_hints(prepared.settings, len(prepared.tracking))])
+        message = "; ".join([message, *_hints(prepared)])
     solution = _solution(prepared, run, design, verified, build_s, status, message, violation)
     if status is Status.OPTIMAL:
         solution = replace(solution, active=active_constraints(transcription, run))

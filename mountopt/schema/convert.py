@@ -778,6 +778,11 @@ def _infeasibility_warnings(
         for c in optimization.criteria
         if (hint := c.explain_infeasible(optimization, modes))
     ]
+    warnings += [
+        f"optimization.{c.section.value}.{c.key}: {hint}"
+        for c in optimization.criteria
+        if (hint := c.caution(optimization, modes))
+    ]
     objective = [c for c in optimization.criteria if c.section is Section.OBJECTIVE]
     if not any(c.weighs(modes) for c in objective):
         warnings.append(
