@@ -200,7 +200,9 @@ def test_a_margin_past_the_band_is_named_with_the_start_frequency_of_the_other_m
     and the band 7-18 Hz neither side has room, and the failed solve's message says why, from
     the start's wheel-hop frequency (the analysis, not the NLP)."""
     settings = vehicle.optimization
-    wide = ClearOf(tuple(replace(c, margin_hz=25.0) for c in settings.criterion(ClearOf).clearances))
+    wide = ClearOf(
+        tuple(replace(c, margin_hz=25.0) for c in settings.criterion(ClearOf).clearances)
+    )
     problem = replace(vehicle, optimization=settings.with_criterion(wide))
     prepared = optimize.prepare(problem)
     start = prepared.setup.at_start

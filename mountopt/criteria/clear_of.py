@@ -173,7 +173,8 @@ class ClearOf(Criterion):
             if sides:
                 reasons.append(
                     f"clear of {clearance.mode} by {margin:g} Hz: that mode is at {other:.4g} Hz "
-                    f"at the start, so, while it stays near there, " + ", and ".join(sides)
+                    f"at the start, so, while it stays near there, "
+                    + ", and ".join(sides)
                     + " (each mode keeps its side within one solve)"
                 )
         return "; ".join(reasons) or None
