@@ -197,6 +197,24 @@ def _silenced():
         os.close(devnull)
 
 
+def negative_limits(options: dict | None, path: tuple[str, ...] = ()) -> list[tuple]:
+    """(path, value) of each limit option (a name that starts with `max_`, at any depth)
+    given a negative number: some plugins take it and stop at once (sqpmethod's max_iter:
+    -3 runs no iteration), where it is surely a slip."""
+    found: list[tuple] = []
+    for key, value in (options or {}).items():
+        if isinstance(value, dict):
+            found += negative_limits(value, (*path, str(key)))
+        elif (
+            str(key).rsplit(".", 1)[-1].startswith("max_")
+            and isinstance(value, int | float)
+            and not isinstance(value, bool)
+            and value < 0
+        ):
+            found.append(((*path, str(key)), value))
+    return found
+
+
 def refused_options(name: str, options: dict | None) -> str | None:
     """Why the solver refuses `options` (an unknown name, a wrong type), or None: CasADi checks
     them when it builds a solver, here for a one-variable NLP (about a millisecond)."""

@@ -389,6 +389,14 @@ def test_design_bounds_lie_in_the_fields_own_domain(tmp_path, variable, expected
             "optimization.solver.options: ipopt refused them: a value of the wrong type "
             "(expected: int)",
         ),
+        (  # sqpmethod takes it and runs no iteration
+            "{options: {max_iter: -3}}",
+            "optimization.solver.options.max_iter: -3: a limit must be 0 or more",
+        ),
+        (
+            "{name: ipopt, options: {ipopt: {max_cpu_time: -1.5}}}",
+            "optimization.solver.options.ipopt.max_cpu_time: -1.5: a limit must be 0 or more",
+        ),
     ],
 )
 def test_check_validates_the_solver_with_its_line(tmp_path, solver, expected):

@@ -728,7 +728,13 @@ def _optimization(
         _, _, reason = error.messages[0].partition(": ")
         messages.append(located(document, ("optimization", "solver", "name"), reason))
     else:
-        refused = solvers.refused_options(name, spec.solver.options)
+        negative = solvers.negative_limits(spec.solver.options)
+        where = ("optimization", "solver", "options")
+        for path, value in negative:
+            messages.append(
+                located(document, (*where, *path), f"{value:g}: a limit must be 0 or more")
+            )
+        refused = None if negative else solvers.refused_options(name, spec.solver.options)
         if refused:
             messages.append(located(document, ("optimization", "solver", "options"), refused))
     context = Conversion(
