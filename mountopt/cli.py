@@ -827,6 +827,7 @@ def frf(
         )
         if loss_factor is None and study.damping.startswith("undamped"):
             click.echo(f"warning: {study.damping}", err=True)
+        _warn(list(study.warnings))
         written = results.final(output.write_frf(study, loaded, results.stage))
     _emit(output.frf_document(study), output.format_frf(study) + _wrote(written), as_json)
 
@@ -881,6 +882,7 @@ def isolation(
         )
         if study.damping.startswith("undamped"):
             click.echo(f"warning: {study.damping}", err=True)
+        _warn(list(study.warnings))
         written = results.final(output.write_isolation(study, loaded, results.stage))
     _emit(
         output.isolation_document(study),

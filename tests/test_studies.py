@@ -177,3 +177,20 @@ def test_compare_warns_where_a_variants_modes_did_not_converge():
     comparisons = [VariantModes("a", 6, (), done), VariantModes("b", 6, (), stuck)]
     (warning,) = unconverged_warnings(comparisons)
     assert warning.startswith("variant b: ") and "NOT CONVERGED: mode(s) 3" in warning
+
+
+@pytest.mark.parametrize(
+    "loss_factor, offset, warned", [(0.0, 1e-9, True), (0.0, 1e-3, False), (0.05, 1e-9, False)]
+)
+def test_a_grid_point_on_an_undamped_natural_frequency_is_warned(loss_factor, offset, warned):
+    """The point mass's z mode (the second: k_x < k_z < k_y), sqrt(k_z / m) / 2 pi in closed
+    form, 1e-9 off a grid point (on it, the dynamic stiffness is exactly singular: an error):
+    undamped, the response there is rounding; 0.1 % off the mode, or damped, it is a number."""
+    problem = _point_mass(loss_factor)
+    natural = np.sqrt(STIFFNESS[2] / MASS) / (2 * np.pi)
+    low = natural * (1 + offset)
+    study = frequency_response(problem, "e", frequency_range=(low, 2 * natural), points=5)
+    assert bool(study.warnings) is warned, study.warnings
+    if warned:
+        (warning,) = study.warnings
+        assert f"{natural:.6g} Hz lies on its undamped mode 2" in warning

@@ -13,9 +13,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .. import limits
+from ..analysis.modal import analyse
 from ..analysis.response import element_forces, frequency_responses, load_vector
 from ..errors import InputError
-from ..model import build_system
+from ..model import System, build_system
 from ..problem import DIRECTIONS, Excitation, Mount, Problem
 from ..units import to_mm
 
@@ -26,6 +27,7 @@ class FrequencyResponse:
     frequencies_hz: np.ndarray  # (F,)
     bodies: dict[str, np.ndarray]  # body -> (F, 6) complex CG amplitudes (m, rad); 0 if held
     forces: dict[str, np.ndarray]  # element -> (F, 3) complex force it exerts on its 2nd body (N)
+    resonances: tuple[str, ...] = ()  # grid points on an undamped mode (`on_resonance`)
 
 
 @dataclass(frozen=True)
@@ -34,6 +36,10 @@ class FrfStudy:
     excitation: str
     damping: str  # how the system is damped, in words
     responses: tuple[FrequencyResponse, ...]
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        return tuple(w for response in self.responses for w in response.resonances)
 
 
 def named_excitation(problem: Problem, name: str):
@@ -96,6 +102,30 @@ def damping_note(problem: Problem, flag: str = "--loss-factor") -> str:
         "undamped: the problem gives no loss factor, so the response is unbounded at each "
         f"natural frequency{hint}"
     )
+
+
+RESONANCE_TOLERANCE = 1e-6  # relative: an undamped response there is amplified over 1e5 times
+
+
+def on_resonance(system: System, frequencies_hz: np.ndarray) -> list[str]:
+    """Warnings for the points of an undamped, constant-stiffness system's grid that lie on
+    one of its natural frequencies (within 1e-6): the response computed there is numerically
+    singular, its size set by rounding. (An element with frequency-dependent stiffness moves
+    the natural frequencies with the point: not checked.)"""
+    if system.frequency_dependent or system.matrices().damping.any():
+        return []
+    natural = analyse(system).frequencies_hz
+    warnings = []
+    for index, value in enumerate(natural):
+        hits = frequencies_hz[np.abs(frequencies_hz - value) <= RESONANCE_TOLERANCE * value]
+        if len(hits):
+            warnings.append(
+                f"variant '{system.variant.name}': {hits[0]:.6g} Hz lies on its undamped mode "
+                f"{index + 1} ({value:.6g} Hz, within {RESONANCE_TOLERANCE:g} relative), where "
+                "the response is numerically singular: the numbers computed there are rounding "
+                "alone, read them as 'unbounded'"
+            )
+    return warnings
 
 
 def _damped(problem: Problem, loss_factor: float | None) -> tuple[Problem, str]:
@@ -162,7 +192,8 @@ def _variant_response(problem: Problem, variant: str, excitation, frequencies: n
     transmitted = {
         element.name: element_forces(element, q) for element in system.elements_at(frequencies)
     }
-    return FrequencyResponse(system.variant.name, frequencies, bodies, transmitted)
+    resonances = tuple(on_resonance(system, frequencies))
+    return FrequencyResponse(system.variant.name, frequencies, bodies, transmitted, resonances)
 
 
 def frf_rows(study: FrfStudy) -> tuple[list[str], list[list]]:

@@ -15,7 +15,7 @@ from .. import limits
 from ..analysis.isolation import SpeedResponse, speed_response
 from ..model import build_system
 from ..problem import OrderExcitation, Problem
-from .frf import damping_note, named_excitation, named_variants
+from .frf import damping_note, named_excitation, named_variants, on_resonance
 
 DEFAULT_POINTS = 121  # every 20 rpm over 600-3000 rpm
 
@@ -25,6 +25,7 @@ class VariantIsolation:
     variant: str
     response: SpeedResponse
     stiffness: str  # how the elements' stiffness was evaluated, in words
+    resonances: tuple[str, ...] = ()  # grid points on an undamped mode (`frf.on_resonance`)
 
 
 @dataclass(frozen=True)
@@ -35,6 +36,10 @@ class IsolationStudy:
     powertrain: str
     damping: str
     variants: tuple[VariantIsolation, ...]
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        return tuple(w for variant in self.variants for w in variant.resonances)
 
     @property
     def rpm(self) -> np.ndarray | None:
@@ -65,9 +70,9 @@ def isolation_study(
     for name in (progress or (lambda items: items))(names):
         system = build_system(problem, name)
         response = speed_response(system, chosen, points)
-        results.append(
-            VariantIsolation(name, response, _stiffness_note(system.frequency_dependent))
-        )
+        note = _stiffness_note(system.frequency_dependent)
+        resonances = tuple(on_resonance(system, response.grid.frequencies_hz))
+        results.append(VariantIsolation(name, response, note, resonances))
     order = chosen.order if isinstance(chosen, OrderExcitation) else None
     note = damping_note(problem, flag="")
     return IsolationStudy(problem.name, excitation, order, problem.powertrain, note, tuple(results))
