@@ -527,7 +527,7 @@ def _search_settings(
 @problem_argument
 @click.option(
     "--points",
-    type=click.IntRange(min=2),
+    type=int,
     default=9,
     show_default=True,
     help="Points on the front, its two ends included.",

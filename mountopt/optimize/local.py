@@ -68,7 +68,12 @@ class DesignReport:
 
     @property
     def decoupling(self) -> float:
-        """F1 = m - the sum of the tracked modes' decoupling rates."""
+        """F1 as the objective defines it: m - the sum of the tracked modes' decoupling rates,
+        or, with per-mode weights, sum w_j (1 - rate_j), so that every "F1" printed (the
+        objective's row, the search's spread, optimized.yaml's header) is the same number."""
+        check = self.check(Decoupling.key)
+        if check is not None:
+            return check.value
         return len(self.modes) - sum(m.decoupling for m in self.modes)
 
     @property
