@@ -495,3 +495,26 @@ def test_a_whole_rate_minimum_warns_at_load_and_explains_the_failed_solve(tmp_pa
     solution = solve(prepare(whole))
     assert solution.status != "optimal"
     assert "a rate of 100 % (rz)" in solution.message
+
+
+def test_with_weights_every_f1_is_the_weighted_one(tmp_path):
+    """F1 = sum w_j (1 - rate_j), from the rates of an independent re-analysis: the objective
+    row, the solution's F1 and the search's spread are that one number, not 6 - sum rates."""
+    from mountopt.optimize import search
+    from mountopt.problem import SearchSettings
+
+    problem = oem_with(tmp_path, decoupling=WEIGHTS)
+    solution = search(problem, SearchSettings(screen=64, starts=2, hits=0, seed=0))
+    assert solution.status == "optimal"
+    prepared = prepare(problem)
+    design = prepared.space.normalized(np.asarray(solution.design_values))
+    rates = numeric(prepared, design)["rates"]
+    directions = [m.direction for m in solution.optimal.modes]
+    weights = np.array([2.0 if d in ("rz", "z") else 1.0 for d in directions])
+    weighted = float((weights * (1 - rates)).sum())
+    assert abs(weighted - (6 - rates.sum())) > 0.01  # the two differ here
+    assert solution.optimal.decoupling == pytest.approx(weighted, rel=1e-9)
+    assert solution.optimal.check("decoupling").value == pytest.approx(weighted, rel=1e-9)
+    assert min(r for r in solution.search.results if r is not None) == pytest.approx(
+        weighted, rel=1e-6
+    )
