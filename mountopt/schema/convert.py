@@ -55,6 +55,7 @@ from .models import (
     TolerancesIn,
     VariableIn,
 )
+from .plausibility import unit_slip_warnings
 
 Problems = list[tuple[tuple, str]]
 
@@ -830,6 +831,8 @@ def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | Non
     mount_indices = [i for i, entry in enumerate(parsed.mounts) if isinstance(entry, MountIn)]
     warnings = inertia_warnings + _static_warnings(parsed) + _tolerance_warnings(parsed)
     warnings += _infeasibility_warnings(optimization, variants, _powertrain(parsed, bodies))
+    powertrain = next(b for b in bodies if b.name == _powertrain(parsed, bodies))
+    warnings += unit_slip_warnings(powertrain, mounts, rods)
     warnings += [
         f"mounts[{i}].loss_factor: {m.loss_factor:g} is unusually high for rubber (0.05-0.3)"
         for i, m in zip(mount_indices, mounts, strict=True)

@@ -1,0 +1,58 @@
+"""Unit slips that load without an error: positions typed in metres, stiffnesses in N/m. The
+file runs; the load warns, and the modes show the warning was about something real."""
+
+from __future__ import annotations
+
+import itertools
+import re
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from mountopt.analysis.modal import analyse
+from mountopt.model import build_system
+from mountopt.schema import load_problem
+
+PROBLEMS = sorted((ROOT / "problems").glob("*.yaml"))
+SOURCE = ROOT / "problems" / "nvh_150kg.yaml"
+
+
+def _slips(problem) -> list[str]:
+    return [w for w in problem.warnings if w.startswith("mounts: ") and "were the" in w]
+
+
+@pytest.mark.parametrize("path", PROBLEMS, ids=[p.name for p in PROBLEMS])
+def test_no_real_powertrain_is_taken_for_a_unit_slip(path):
+    assert not _slips(load_problem(path))
+
+
+def _scaled(tmp_path, key: str, factor: float):
+    """nvh_150kg.yaml with every mount's `key: [a, b, c]` times `factor`."""
+
+    def scale(match: re.Match) -> str:
+        values = [factor * float(v) for v in match.group(2).split(",")]
+        return f"{match.group(1)}[{', '.join(f'{v:.12g}' for v in values)}]"
+
+    text = re.sub(rf"(    {key}: )\[([^\]]*)\]", scale, SOURCE.read_text())
+    path = tmp_path / f"{key}.yaml"
+    path.write_text(text)
+    return load_problem(path)
+
+
+def test_positions_in_metres_are_warned_with_the_spread_and_give_absurd_modes(tmp_path):
+    problem = _scaled(tmp_path, "position", 1e-3)
+    (warning,) = _slips(problem)
+    points = [np.array(m.position) for m in problem.mounts]
+    spread = max(np.linalg.norm(a - b) for a, b in itertools.combinations(points, 2))
+    assert f"lie within {1e3 * spread:.3g} mm" in warning and "metres" in warning
+    assert analyse(build_system(problem, "6dof")).frequencies_hz[0] < 0.1  # the rotations
+
+
+def test_stiffness_in_newtons_per_metre_is_warned_and_every_mode_is_high(tmp_path):
+    problem = _scaled(tmp_path, "stiffness", 1e3)
+    (warning,) = _slips(problem)
+    total = sum(sum(m.stiffness) for m in problem.mounts) / 3
+    estimate = np.sqrt(total / problem.bodies[0].mass) / (2 * np.pi)
+    assert f"about {estimate:.3g} Hz" in warning
+    assert analyse(build_system(problem, "6dof")).frequencies_hz[0] > 100
