@@ -80,6 +80,16 @@ def test_the_tra_and_the_static_turn_are_the_ports(system):
     np.testing.assert_allclose(
         result.etra.direction * np.sign(result.etra.direction[1]), axis, atol=1e-12
     )
+    eigenvalues, shapes = np.linalg.eig(np.linalg.solve(mass, stiffness))
+    roll = np.r_[np.zeros(3), tra]
+    purity = [
+        (v @ mass @ roll) ** 2 / ((v @ mass @ v) * (roll @ mass @ roll)) for v in shapes.real.T
+    ]  # the M-weighted MAC of each mode with the rotation about the TRA
+    best = int(np.argmax(purity))
+    assert result.tra_purity == pytest.approx(purity[best], rel=1e-10)
+    assert result.roll_frequency_hz == pytest.approx(
+        np.sqrt(eigenvalues.real[best]) / (2 * np.pi), rel=1e-12
+    )
     (case,) = analyse_static(system).cases
     (engine,) = case.bodies
     np.testing.assert_allclose(np.r_[engine.translation, engine.rotation], turn, rtol=1e-10)
