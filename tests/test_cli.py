@@ -285,3 +285,12 @@ def test_a_group_title_wider_than_its_columns_widens_them_instead_of_being_cut()
     title, header, rule, row = lines.splitlines()
     assert title.strip() == "6dof (6 DOF)"
     assert len(rule) >= len(title) and row.endswith("9.4101") and header.endswith("f (Hz)")
+
+
+def test_check_lists_the_excitations_with_their_frequencies(tmp_path):
+    """idle_to_drive is order 2 over 600-3000 rpm: 2 x rpm / 60 = 20-100 Hz."""
+    result = run_cli("check", OEM)
+    assert "    idle         25 Hz, loads on engine" in result.stdout
+    assert "idle_to_drive order 2, 600-3000 rpm (20-100 Hz), on engine" in result.stdout
+    document = json.loads(run_cli("check", OEM, "--json").stdout)
+    assert document["excitations"] == ["idle", "idle_to_drive"]

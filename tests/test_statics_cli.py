@@ -14,7 +14,7 @@ from conftest import OEM, run_cli
 from mountopt.analysis.modal import analyse
 from mountopt.errors import InputError
 from mountopt.model import build_system
-from mountopt.schema import problem_from_document
+from mountopt.schema import load_problem, problem_from_document
 from mountopt.units import STANDARD_GRAVITY
 
 ENGINE_MASS = 168.8
@@ -66,9 +66,12 @@ def test_tra_json_is_the_documented_format(tmp_path):
     document = json.loads(result.stdout)
     assert set(document) == {
         "problem", "crank_axis", "tra", "etra", "angle_deg", "offset_mm", "etra_point_mm",
-        "roll_mode",
+        "residual", "roll_mode",
     }  # fmt: skip
-    assert set(document["roll_mode"]) == {"frequency_hz", "tra_purity"}
+    assert set(document["roll_mode"]) == {"index", "frequency_hz", "tra_purity"}
+    frequencies = analyse(build_system(load_problem(OEM), "12dof")).frequencies_hz
+    index = document["roll_mode"]["index"]  # 1-based
+    assert frequencies[index - 1] == pytest.approx(document["roll_mode"]["frequency_hz"])
     tra, etra = np.array(document["tra"]), np.array(document["etra"])
     assert np.linalg.norm(tra) == pytest.approx(1) and np.linalg.norm(etra) == pytest.approx(1)
     assert document["angle_deg"] == pytest.approx(np.degrees(np.arccos(abs(tra @ etra))))

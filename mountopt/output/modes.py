@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from ..analysis.modal import ModalResult
 from ..model import System
-from ..problem import Problem
+from ..problem import OrderExcitation, Problem
 from ..units import to_mm, to_n_per_mm
 from .elements import resolved_document, resolved_lines
 from .files import csv_text, to_json, write_atomic
@@ -336,6 +336,7 @@ def check_document(problem: Problem, systems: list[System], warnings: list[str])
         ],
         "crank_axis": None if problem.crank_axis is None else list(problem.crank_axis),
         "stiffness_ratio": problem.stiffness_ratio,
+        "excitations": list(problem.excitations),
         "load_cases": [c.name for c in problem.load_cases],
         "limited_mounts": _limited_mounts(problem),
         "warnings": warnings,
@@ -351,6 +352,16 @@ def _frequency_dependence(mount) -> str:
     if mount.hydraulic is not None:
         parts.append(f"hydraulic along {'uvw'[mount.hydraulic.axis]}")
     return f", {'; '.join(parts)}" if parts else ""
+
+
+def _excitation_summary(excitation) -> str:
+    """`25 Hz, loads on engine` or `order 2, 600-3000 rpm (20-100 Hz), on engine`."""
+    if isinstance(excitation, OrderExcitation):
+        low, high = (excitation.order * r / 60 for r in excitation.rpm)
+        rpm = f"{excitation.rpm[0]:g}-{excitation.rpm[1]:g} rpm"
+        return f"order {excitation.order:g}, {rpm} ({low:.4g}-{high:.4g} Hz), on {excitation.body}"
+    bodies = ", ".join(dict.fromkeys(load.body for load in excitation.loads))
+    return f"{excitation.frequency_hz:g} Hz, loads on {bodies}"
 
 
 def _limited_mounts(problem: Problem) -> list[str]:
@@ -387,6 +398,11 @@ def format_check(
         lines.append(f"    {system.variant.name:<12} {system.size} DOF")
     if problem.crank_axis is not None:
         lines.append(f"  crank axis: {', '.join(f'{a:g}' for a in problem.crank_axis)}")
+    if problem.excitations:
+        lines.append("  excitations:")
+        lines += [
+            f"    {name:<12} {_excitation_summary(e)}" for name, e in problem.excitations.items()
+        ]
     if problem.load_cases:
         lines.append(f"  load cases: {', '.join(c.name for c in problem.load_cases)}")
         lines.append(f"  static stiffness: stiffness / {problem.stiffness_ratio:g} by default")
