@@ -518,3 +518,25 @@ def test_with_weights_every_f1_is_the_weighted_one(tmp_path):
     assert min(r for r in solution.search.results if r is not None) == pytest.approx(
         weighted, rel=1e-6
     )
+
+
+def test_an_infeasible_sqp_start_hands_over_to_ipopt_and_reports_its_least_violation(tmp_path):
+    """sqp's elastic mode gives up at its first QP (no point); IPOPT from the same start
+    returns a design that violates less than the start, as the numeric re-analysis says, and
+    the report calls it returned, not optimal. A search where no start is feasible says so."""
+    from mountopt.optimize import search
+    from mountopt.output.optimization import criteria_table, search_lines
+    from mountopt.problem import SearchSettings
+
+    problem = oem_with(tmp_path, "    min_decoupling: {default: 0.99}\n")
+    solution = solve(prepare(problem))
+    assert solution.status == "infeasible" and solution.solver == "ipopt"
+    assert "sqp stopped short" in solution.return_status
+    assert solution.optimal.violation < solution.initial.violation
+    header, _ = criteria_table(solution)
+    assert header[2] == "returned" and header[4] == "at the returned design"
+    found = search(problem, SearchSettings(screen=64, starts=2, hits=0, seed=0))
+    assert found.status != "optimal"
+    assert search_lines(found.search)[0].startswith(
+        "search: none of its 2 starts reached a verified local optimum"
+    )

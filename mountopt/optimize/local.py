@@ -487,6 +487,9 @@ def _solution(
     )
 
 
+STOPPED_SHORT = frozenset({Status.NOT_CONVERGED, Status.FAILED, Status.INFEASIBLE})
+
+
 def solve(
     prepared: Prepared,
     design: np.ndarray | None = None,
@@ -510,9 +513,12 @@ def solve(
         nlp = nlp.with_parameters({EPSILON: parameter})
     run = _run(prepared, solver, nlp)
     successor = solvers.fallback(prepared.settings.solver.name)
-    if successor is not None and run.status in (Status.NOT_CONVERGED, Status.FAILED):
+    if successor is not None and run.status in STOPPED_SHORT:
         # the preset's successor from the same start, with its own defaults (the options
-        # given were the first solver's); its solver is built (and kept) too
+        # given were the first solver's); its solver is built (and kept) too. An SQP's
+        # infeasibility (its elastic mode gave up, often at the first QP, with no point) is
+        # local too: IPOPT's restoration then finds the least infeasible design, which names
+        # the constraint that binds
         successor_settings = replace(prepared.settings.solver, name=successor, options={})
         settings = replace(prepared.settings, solver=successor_settings)
         taking_over = replace(prepared, settings=settings)

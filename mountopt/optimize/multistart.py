@@ -375,16 +375,16 @@ def _perturbed(
 
 
 def _best(solutions: list[Solution]) -> int:
-    """The index of the best start: a verified optimum of the least objective, else the
-    best status."""
-    return min(
-        range(len(solutions)),
-        key=lambda k: (
-            solutions[k].status.rank,
-            np.inf if solutions[k].objective is None else solutions[k].objective,
-            k,
-        ),
-    )
+    """The index of the best start: a verified optimum of the least objective, else, of the
+    best status, the design that violates the constraints least."""
+
+    def rank(k: int) -> tuple:
+        solution = solutions[k]
+        violation = 0.0 if solution.status is Status.OPTIMAL else solution.max_violation
+        objective = np.inf if solution.objective is None else solution.objective
+        return solution.status.rank, violation, objective, k
+
+    return min(range(len(solutions)), key=rank)
 
 
 def explore(

@@ -51,11 +51,19 @@ def search_lines(search: SearchSummary | None) -> list[str]:
     if search is None or (search.starts == 1 and not search.screened):
         return ["search: none: one local solve from the file's initial design"]
     n = search.starts
+    failed = sum(r is None for r in search.results)
+    if failed == n:
+        return [
+            f"search: none of its {n} starts reached a verified local optimum (stopped: "
+            f"{search.stop.describe(search.settings)}); the design shown is, of those the "
+            "starts returned, the one with the smallest constraint violation",
+            f"  {search.screened} designs screened (Latin hypercube, seed "
+            f"{search.settings.seed}); a start elsewhere may still find a feasible design",
+        ]
     lines = [
         f"search: best of {n} local optima; reached by {search.best_hits} of {n} starts "
         f"(stopped: {search.stop.describe(search.settings)})"
     ]
-    failed = sum(r is None for r in search.results)
     if failed:
         lines[0] = lines[0].replace(
             f"best of {n} local optima", f"best of {n - failed} local optima ({n} starts)"
@@ -246,12 +254,13 @@ def _dominant(mode, powertrain: str) -> str:
 
 
 def criteria_table(solution: Solution) -> tuple[list[str], list[list]]:
+    verified = solution.status is Status.OPTIMAL  # else the design the solver stopped at
     header = [
         "criterion (constraints: smallest margin)",
         "initial",
-        "optimal",
+        "optimal" if verified else "returned",
         "unit",
-        "at the optimum",
+        "at the optimum" if verified else "at the returned design",
     ]
     rows = [
         [
