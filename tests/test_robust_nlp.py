@@ -251,3 +251,28 @@ def test_a_robust_solve_without_a_monte_carlo_still_says_what_it_was_robust_agai
     block = json.loads(result.stdout)["robustness"]
     assert block["samples"] == 0 and block["robust"] is None
     assert block["parameters"] == 21 and block["tolerances"].startswith("+-5 mm position")
+
+
+def test_a_robust_problem_with_no_robust_design_still_checks_the_returned_one():
+    """Band 5.0-5.3 Hz against +-10 % stiffness: the worst-case rows need hi / lo >= (1 + t/2)
+    / (1 - t/2) = 1.105, the band gives 1.06, so no design is robust. The solve says so, and
+    the Monte Carlo of the design it returned matches the closed form: f = f_r sqrt(1 + t u),
+    u uniform in [-1, 1], passes where lo <= f <= hi."""
+    from mountopt.output.optimization import robustness_lines
+    from mountopt.problem import SearchSettings
+
+    document = single_dof((5.0, 5.3))
+    document["optimization"]["robust"] = {"method": "worst_case", "samples": 20_000, "seed": 3}
+    problem = problem_from_document(document)
+    solution = optimize.robust.robust_search(problem, SearchSettings(screen=16, starts=1))
+    assert solution.status != "optimal"
+    (returned,) = (m.frequency_hz for m in solution.optimal.modes)
+    t = 0.1
+    low, high = (((edge / returned) ** 2 - 1) / t for edge in (5.0, 5.3))
+    expected = (min(high, 1.0) - max(low, -1.0)) / 2
+    rates = solution.robustness.robust
+    assert rates.predicted is None  # no first-order model off a verified optimum
+    assert rates.pass_rate == pytest.approx(expected, abs=4 * math.sqrt(0.25 / 20_000))
+    lines = robustness_lines(solution)
+    assert any("the returned design (not a verified robust optimum) passes" in x for x in lines)
+    assert any("price of robustness: not known (the robust search" in x for x in lines)

@@ -109,11 +109,15 @@ def _checked(
     robust: RobustSettings,
     executor: Executor | None,
     linear: bool = False,
+    returned: bool = False,
 ) -> Robustness | None:
     """The Monte Carlo of a verified optimum (None without one, or without samples);
-    `linear` adds the first-order model's prediction."""
-    if not robust.samples or optimum.status is not Status.OPTIMAL:
+    `linear` adds the first-order model's prediction (at a verified optimum alone: elsewhere
+    the NLP's rows need not hold). `returned`: also of a design the solver returned without
+    a verified optimum, which the tolerances pass or fail as built all the same."""
+    if not robust.samples or (optimum.status is not Status.OPTIMAL and not returned):
         return None
+    linear = linear and optimum.status is Status.OPTIMAL
     return robustness(
         problem,
         samples=robust.samples,
@@ -144,7 +148,9 @@ def robust_search(
     ).solution
     solution = found.solution
     samples, seed = robust.samples, robust.seed
-    robust_study = _checked(problem, found.prepared, solution, robust, executor, linear=True)
+    robust_study = _checked(
+        problem, found.prepared, solution, robust, executor, linear=True, returned=True
+    )
     nominal_study = _checked(problem, found.prepared, nominal, robust, executor)
     robust_rates = robust_study.monte_carlo if robust_study else None
     nominal_rates = nominal_study.monte_carlo if nominal_study else None

@@ -370,13 +370,21 @@ def robustness_lines(solution: Solution) -> list[str]:
             f"{check.nominal_decoupling:.6f} at the nominal optimum ({100 * price:+.1f} %)"
         )
     else:
-        lines.append(f"price of robustness: not known (the nominal search: {check.nominal_status})")
+        which = "robust" if robust_f1 is None else "nominal"
+        status = solution.status if robust_f1 is None else check.nominal_status
+        lines.append(f"price of robustness: not known (the {which} search: {status})")
     if check.robust is not None:
-        text = (
-            f"Monte Carlo check ({check.samples} samples, seed {check.seed}): the robust optimum "
-            f"passes {100 * check.robust.pass_rate:.2f} % (predicted by its first-order model: "
-            f"{100 * check.robust.predicted:.2f} %)"
-        )
+        text = f"Monte Carlo check ({check.samples} samples, seed {check.seed}): "
+        if check.robust.predicted is None:
+            text += (
+                f"the returned design (not a verified robust optimum) passes "
+                f"{100 * check.robust.pass_rate:.2f} %"
+            )
+        else:
+            text += (
+                f"the robust optimum passes {100 * check.robust.pass_rate:.2f} % (predicted by "
+                f"its first-order model: {100 * check.robust.predicted:.2f} %)"
+            )
         if check.nominal is not None:
             text += f", the nominal optimum {100 * check.nominal.pass_rate:.2f} %"
         lines.append(text)
@@ -388,6 +396,13 @@ def robustness_document(solution: Solution) -> dict[str, Any] | None:
         return None
     robust_f1 = solution.optimal.decoupling if solution.status is Status.OPTIMAL else None
     return solution.robustness.to_json(robust_f1)
+
+
+def _violation_line(solution: Solution) -> str:
+    line = f"max constraint violation: {solution.max_violation:.2e}"
+    if solution.robustness is not None:  # the table's checks are the nominal constraints
+        line += " (the constraints in their nominal form, as the table below checks them)"
+    return line
 
 
 def format_solution(solution: Solution, problem: Problem) -> str:
@@ -406,7 +421,7 @@ def format_solution(solution: Solution, problem: Problem) -> str:
         *fallback_lines(solution),
         *_summary(solution, _frame(problem)),
         *robustness_lines(solution),
-        f"max constraint violation: {solution.max_violation:.2e}",
+        _violation_line(solution),
         "",
         text_table(*criteria_table(solution)),
         "",
@@ -460,7 +475,8 @@ def solution_markdown(solution: Solution, problem: Problem) -> str:
         *(f"- {line}." for line in robustness_lines(solution)),
         f"- NLP objective (weighted, normalized): {objective}.",
         f"- Max constraint violation, re-checked by the numeric analysis: "
-        f"{solution.max_violation:.2e}.",
+        f"{solution.max_violation:.2e}"
+        + (" (the constraints in their nominal form)." if solution.robustness else "."),
         "",
         "Every number below comes from a numeric analysis of the design (no NLP variable).",
         "",
