@@ -558,5 +558,9 @@ def test_a_designed_inclinations_nominal_outside_its_bounds_reads_as_plain_numbe
         1,
     )
     run = invoke("check", write(tmp_path, "angle.yaml", text))
-    assert_input_error(run, "the nominal value [0] lies outside the bounds [10] .. [15]")
+    assert_input_error(
+        run,
+        "optimization.variables[0].lower: the lower bound 10 is above the file's value 0 (the "
+        "start: the bounds must hold it)",
+    )
     assert "np." not in run.stderr

@@ -151,12 +151,18 @@ BAD_OPTIMIZATION = {
     "initial outside": (
         "upper: [52, 208, 202.8]}",
         "upper: [52, 208, 202.8], initial: [60, 160, 156]}",
-        "optimization.variables[3].initial: initial [60, 160, 156] lies outside the bounds",
+        "optimization.variables[3].initial: the upper bound 52 (u) is below initial 60",
+    ),
+    "bounds typed as offsets": (
+        "lower: [1080.1, -160.2, 262.4], upper: [1100.1, -140.2, 282.4]",
+        "lower: [-10, -10, -10], upper: [10, 10, 10]",
+        "optimization.variables[0].lower: the lower bound -10 (x) is above the file's value "
+        "1090.1 (the start: the bounds must hold it); bounds are absolute values, not offsets",
     ),
     "nominal outside": (
         "lower: [28, 112, 109.2]",
         "lower: [41, 112, 109.2]",
-        "optimization.variables[3].initial: the nominal value",
+        "optimization.variables[3].lower: the lower bound 41 (u) is above the file's value 40",
     ),
     "unknown solver": (
         "solver: {options: {}}",

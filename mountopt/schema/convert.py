@@ -498,6 +498,30 @@ DESIGN_DOMAINS = {
 }
 
 
+def _start_outside(
+    where: tuple, spec, chosen: tuple, lower: tuple, initial: tuple, upper: tuple
+) -> Problems:
+    """The bound the start lies outside, by component: with no `initial`, the start is the
+    file's own value, which the bounds (absolute values, not offsets) must hold."""
+    errors: Problems = []
+    given = spec.initial is not None
+    for k, (lo, x, hi) in enumerate(zip(lower, initial, upper, strict=True)):
+        if lo <= x <= hi:
+            continue
+        side, bound = ("lower", lo) if x < lo else ("upper", hi)
+        component = f" ({chosen[k]})" if chosen[k] is not None and len(chosen) > 1 else ""
+        start = f"initial {x:g}" if given else f"the file's value {x:g}"
+        relation = "above" if side == "lower" else "below"
+        message = (
+            f"the {side} bound {bound:g}{component} is {relation} {start} (the start: the "
+            "bounds must hold it)"
+        )
+        if not given and lower[k] <= 0 <= upper[k]:  # [-15, 15] around a value far from 0
+            message += "; bounds are absolute values, not offsets from the file's value"
+        errors.append(((*where, "initial" if given else side), message))
+    return errors
+
+
 def _as_tuple(value: float | list[float] | None, count: int, what: str) -> tuple[float, ...]:
     if value is None:
         raise ValueError(f"{what}: required")
@@ -593,11 +617,7 @@ def _design_variable(
     if any(lo > hi for lo, hi in zip(lower, upper, strict=True)):
         errors.append(((*where,), f"lower {_listed(lower)} exceeds upper {_listed(upper)}"))
     elif any(not lo <= x <= hi for lo, x, hi in zip(lower, initial, upper, strict=True)):
-        source = "initial" if spec.initial is not None else "the nominal value"
-        bounds = f"{_listed(lower)} .. {_listed(upper)}"
-        errors.append(
-            ((*where, "initial"), f"{source} {_listed(initial)} lies outside the bounds {bounds}")
-        )
+        errors += _start_outside(where, spec, chosen, lower, initial, upper)
     prefix = f"mounts.{mount_name}.{field_name}"
     parameters = tuple(prefix if c is None else f"{prefix}.{c}" for c in chosen)
     rotation = None
