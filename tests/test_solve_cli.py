@@ -156,7 +156,7 @@ BAD_OPTIMIZATION = {
     "bounds typed as offsets": (
         "lower: [1080.1, -160.2, 262.4], upper: [1100.1, -140.2, 282.4]",
         "lower: [-10, -10, -10], upper: [10, 10, 10]",
-        "optimization.variables[0].lower: the lower bound -10 (x) is above the file's value "
+        "optimization.variables[0].upper: the upper bound 10 (x) is below the file's value "
         "1090.1 (the start: the bounds must hold it); bounds are absolute values, not offsets",
     ),
     "nominal outside": (
