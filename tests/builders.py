@@ -5,6 +5,7 @@ The random systems come from `mountopt.synthetic`, which the benchmarks use too.
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -13,7 +14,7 @@ import numpy as np
 import yaml
 
 from mountopt.criteria import BodyResponse
-from mountopt.problem import GROUND, Problem, Rod, Variant
+from mountopt.problem import GROUND, Excitation, OrderExcitation, Problem, Rod, Variant
 from mountopt.synthetic import random_problem, random_rotation, tensor_to_inertia
 
 OEM_PATH = Path(__file__).resolve().parents[1] / "problems" / "oem.yaml"
@@ -45,10 +46,15 @@ def with_variant(problem: Problem, free: dict[str, tuple[str, ...]]) -> Problem:
 
 
 def transformed(problem: Problem, rotation: np.ndarray, shift: np.ndarray) -> Problem:
-    """The same physical system, moved rigidly: x -> R x + shift, with axes and inertia."""
+    """The same physical system, moved rigidly: x -> R x + shift, with every axis, inertia,
+    load (gravity, point loads, excitations), the crank axis and, for a translation alone, the
+    design bounds of positions (a box of bounds rotates into no box: a rotation drops them)."""
 
     def point(p):
         return tuple(rotation @ np.asarray(p) + shift)
+
+    def turned(v):
+        return tuple(rotation @ np.asarray(v, float))
 
     bodies = tuple(
         replace(
@@ -65,7 +71,80 @@ def transformed(problem: Problem, rotation: np.ndarray, shift: np.ndarray) -> Pr
         for m in problem.mounts
     )
     rods = tuple(replace(r, ends=tuple(map(point, r.ends))) for r in problem.rods)
-    return replace(problem, bodies=bodies, mounts=mounts, rods=rods)
+    cases = tuple(
+        replace(
+            case,
+            gravity=turned(case.gravity),
+            loads=tuple(
+                replace(
+                    load, force=turned(load.force), moment=turned(load.moment), at=point(load.at)
+                )
+                for load in case.loads
+            ),
+        )
+        for case in problem.load_cases
+    )
+
+    def excitation(e):
+        return _moved_excitation(e, turned, point)
+
+    return replace(
+        problem,
+        bodies=bodies,
+        mounts=mounts,
+        rods=rods,
+        load_cases=cases,
+        excitations={name: excitation(e) for name, e in problem.excitations.items()},
+        crank_axis=None if problem.crank_axis is None else turned(problem.crank_axis),
+        optimization=_moved_optimization(problem.optimization, shift, excitation)
+        if np.array_equal(rotation, np.eye(3))
+        else None,
+    )
+
+
+def _moved_excitation(excitation, turned, point):
+    if isinstance(excitation, OrderExcitation):
+        at = excitation.force_at
+        return replace(
+            excitation,
+            torque_axis=turned(excitation.torque_axis),
+            force_axis=turned(excitation.force_axis),
+            force_at=None if at is None else point(at),
+        )
+    loads = tuple(
+        replace(load, force=turned(load.force), moment=turned(load.moment))
+        for load in excitation.loads
+    )
+    return replace(excitation, loads=loads)
+
+
+POINT_PARAMETER = re.compile(r"\.(position|cg|end1|end2)\.([xyz])$")
+
+
+def _moved_optimization(settings, shift: np.ndarray, excitation):
+    """The design variables of positions shifted with the system, and the excitations that
+    criteria hold moved with it."""
+    if settings is None:
+        return None
+
+    def moved(variable, values):
+        offsets = []
+        for name in variable.parameters:
+            match = POINT_PARAMETER.search(name)
+            offsets.append(shift["xyz".index(match.group(2))] if match else 0.0)
+        return tuple(np.add(values, offsets))
+
+    variables = tuple(
+        replace(v, lower=moved(v, v.lower), upper=moved(v, v.upper), initial=moved(v, v.initial))
+        for v in settings.variables
+    )
+    criteria = tuple(
+        replace(c, excitation=excitation(c.excitation))
+        if isinstance(getattr(c, "excitation", None), Excitation | OrderExcitation)
+        else c
+        for c in settings.criteria
+    )
+    return replace(settings, variables=variables, criteria=criteria)
 
 
 def with_elements(problem: Problem, rng: np.random.Generator) -> Problem:
