@@ -947,10 +947,11 @@ def tra(problem: str, variant: str | None, out: str | None, as_json: bool) -> No
     TRA = I^-1 c / |I^-1 c| through the CG (c the crank axis of `powertrain: {body,
     crank_axis}`); eTRA = the static response K_s^-1 [0; c] to a crank torque with the
     powertrain free and every other body held. Prints their misalignment angle, the offset of
-    the eTRA from the CG, the TRA-eigenvector residual |S (K q_T - rho M q_T)| / |S K q_T|
-    (q_T the unit rotation about the TRA, rho its Rayleigh quotient, S = diag(M)^-1/2: 0 where
-    that rotation is a mode), and the variant's roll mode: the mode most like the rotation
-    about the TRA (mass-weighted MAC, its TRA purity). Writes the layout figure in three views.
+    the eTRA from the CG, the TRA-eigenvector residual sqrt(r' M^-1 r / f' M^-1 f) (f = K q_T
+    and r = f - rho M q_T, with q_T the unit rotation about the TRA and rho its Rayleigh
+    quotient: 0 where that rotation is a mode), and the variant's roll mode: the mode most
+    like the rotation about the TRA (mass-weighted MAC, its TRA purity). Writes the layout
+    figure in three views.
     """
     from .analysis.tra import analyse_tra
     from .model import build_system

@@ -217,14 +217,10 @@ def test_a_translation_keeps_the_tra_residual(oem, seed):
     assert after.residual == pytest.approx(before.residual, rel=1e-9)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="DEFECT: the TRA residual's S = diag(M)^(-1/2) takes the diagonal of the inertia "
-    "tensor in vehicle axes, so the residual of one physical system depends on the frame it "
-    "is written in (oem: 0.0691 as given, 0.0815 rotated); the M^(-1) norm would not",
-)
 @pytest.mark.parametrize("seed", range(2))
 def test_a_rotation_keeps_the_tra_residual(oem, seed):
+    """It failed with S = diag(M)^(-1/2), the inertia's diagonal in vehicle axes (oem: 0.0691 as
+    given, 0.0815 rotated); the M^-1 norm is the same in every frame."""
     before, after = _tra_pair(oem, seed, "12dof")
     assert after.residual == pytest.approx(before.residual, rel=1e-9)
 

@@ -86,10 +86,11 @@ def test_the_tra_and_the_static_turn_are_the_ports(system):
         (v @ mass @ roll) ** 2 / ((v @ mass @ v) * (roll @ mass @ roll)) for v in shapes.real.T
     ]  # the M-weighted MAC of each mode with the rotation about the TRA
     best = int(np.argmax(purity))
-    scale = 1 / np.sqrt(np.diag(mass))  # S = diag(M)^-1/2
     rho = (roll @ stiffness @ roll) / (roll @ mass @ roll)
-    residual = np.linalg.norm(scale * ((stiffness - rho * mass) @ roll))
-    assert result.residual == pytest.approx(residual / np.linalg.norm(scale * (stiffness @ roll)))
+    force, residual = stiffness @ roll, (stiffness - rho * mass) @ roll
+    inverse = np.linalg.inv(mass)  # the M^-1 norm of r = K q - rho M q against f = K q
+    ratio = (residual @ inverse @ residual) / (force @ inverse @ force)
+    assert result.residual == pytest.approx(np.sqrt(ratio), rel=1e-10)
     assert result.tra_purity == pytest.approx(purity[best], rel=1e-10)
     assert result.roll_frequency_hz == pytest.approx(
         np.sqrt(eigenvalues.real[best]) / (2 * np.pi), rel=1e-12

@@ -12,8 +12,9 @@
   `K q_T = rho M q_T`. As `M q_T` is parallel to `[0; c]`, that is `K^-1 [0; c]` parallel to
   `q_T`: the static response to a crank torque is a rotation about the TRA with no
   translation of the CG (angle 0, offset 0 and no screw pitch). `residual` measures how far
-  it is from a mode: `|S (K q_T - rho M q_T)| / |S K q_T|` with `rho` the Rayleigh quotient
-  and `S = diag(M)^(-1/2)`, which gives force and moment rows one unit.
+  it is from a mode: `sqrt(r' M^-1 r / f' M^-1 f)` with `f = K q_T`, `r = f - rho M q_T` and
+  `rho` the Rayleigh quotient. The `M^-1` norm gives force and moment rows one unit and, unlike
+  a diagonal weight, does not depend on the axes: a rotated layout has the same residual.
 - A mode's *TRA purity*: the mass-weighted MAC between it and the rigid rotation about the
   TRA; the *roll mode* is the mode of the highest purity.
 """
@@ -90,13 +91,14 @@ def tra_shape(tra: np.ndarray) -> np.ndarray:
 
 
 def tra_residual(stiffness: np.ndarray, mass: np.ndarray, tra: np.ndarray) -> float:
-    """`|S (K q_T - rho M q_T)| / |S K q_T|`, `rho = q_T' K q_T / q_T' M q_T`, over one body's
-    six CG coordinates: 0 exactly when the TRA rotation is a mode."""
+    """`sqrt(r' M^-1 r / f' M^-1 f)`, `f = K q_T`, `r = f - rho M q_T`, `rho = q_T' K q_T /
+    q_T' M q_T`, over one body's six CG coordinates: 0 exactly when the TRA rotation is a mode."""
     shape = tra_shape(tra)
-    scale = 1.0 / np.sqrt(np.diag(mass))
     force, momentum = stiffness @ shape, mass @ shape
     rho = (shape @ force) / (shape @ momentum)
-    return float(np.linalg.norm(scale * (force - rho * momentum)) / np.linalg.norm(scale * force))
+    residual = force - rho * momentum
+    squared = residual @ np.linalg.solve(mass, residual) / (force @ np.linalg.solve(mass, force))
+    return float(np.sqrt(squared))
 
 
 def required_rows(

@@ -1,13 +1,15 @@
 """The TRA-eigenvector residual: how far the rigid rotation about the TRA is from a mode of the
 powertrain on a held base (every other body held, as for the eTRA).
 
-    R = |S (K q_T - rho M q_T)| / |S K q_T|,   q_T = [0; tra],   rho = q_T' K q_T / q_T' M q_T
+    R = sqrt(r' M^-1 r / f' M^-1 f),   f = K q_T,   r = f - rho M q_T,
+    q_T = [0; tra],   rho = q_T' K q_T / q_T' M q_T
 
-over the powertrain's six CG coordinates, with the dynamic stiffness K (the modes' stiffness)
-and `S = diag(M)^(-1/2)`, which gives the force and moment rows one unit. R = 0 exactly when
-the TRA rotation is a mode. In the objective it enters as `w R^2 / R_0^2` (the square is
-smooth where R = 0). In the file: `optimization.objective.tra: {weight: w}`; with weight 0,
-R is reported but not optimized. Needs `powertrain: {body, crank_axis}`.
+over the powertrain's six CG coordinates, with the dynamic stiffness K (the modes' stiffness).
+The M^-1 norm gives the force and moment rows one unit and does not depend on the axes (a
+diagonal weight such as diag(M)^-1 would: the inertia's diagonal turns with the frame).
+R = 0 exactly when the TRA rotation is a mode. In the objective it enters as `w R^2 / R_0^2`
+(the square is smooth where R = 0). In the file: `optimization.objective.tra: {weight: w}`;
+with weight 0, R is reported but not optimized. Needs `powertrain: {body, crank_axis}`.
 """
 
 from __future__ import annotations
@@ -55,13 +57,12 @@ class TraResidual(Criterion):
             return Terms()
         rows = list(structure)
         stiffness, mass = model.stiffness[rows, rows], model.mass[rows, rows]
-        scale = data("mass_scale", 6)
+        inverse = ca.reshape(data("mass_inverse", 36), 6, 6)  # M is no design variable
         shape = ca.vertcat(ca.DM.zeros(3), data("tra", 3))
         force, momentum = stiffness @ shape, mass @ shape
         rho = ca.dot(shape, force) / ca.dot(shape, momentum)
-        residual = scale * (force - rho * momentum)
-        reference = scale * force
-        squared = ca.dot(residual, residual) / ca.dot(reference, reference)
+        residual = force - rho * momentum
+        squared = ca.dot(residual, inverse @ residual) / ca.dot(force, inverse @ force)
         return Terms(
             objective=data("weight") * squared / data("initial"),
             outputs={"residual": ca.sqrt(squared)},
@@ -80,7 +81,7 @@ class TraResidual(Criterion):
         mass = setup.initial.matrices.mass[np.ix_(rows, rows)]
         return Numbers(
             data={
-                "mass_scale": 1.0 / np.sqrt(np.diag(mass)),
+                "mass_inverse": np.linalg.inv(mass).ravel(order="F"),
                 "tra": problem_tra(setup),
                 "weight": self.weight,
                 "initial": max(self._residual(setup.initial, setup) ** 2, 1e-12),
@@ -91,7 +92,7 @@ class TraResidual(Criterion):
         return Check(
             self.key,
             self.section,
-            "TRA-eigenvector residual |S (K q_T - rho M q_T)| / |S K q_T|",
+            "TRA-eigenvector residual sqrt(r' M^-1 r / f' M^-1 f)",
             self._residual(analysis, setup),
             "",
         )

@@ -184,9 +184,9 @@ def format_tra(result: TraResult) -> str:
         f"through ({point}) mm",
         f"misalignment arccos |tra . etra|: {result.angle_deg:.3f} deg",
         f"offset of the eTRA line from the CG: {to_mm(result.offset_m):.2f} mm",
-        f"TRA-eigenvector residual |S (K q_T - rho M q_T)| / |S K q_T|: {result.residual:.4g} "
-        "(q_T = [0; TRA], rho = q_T' K q_T / q_T' M q_T, S = diag(M)^-1/2: 0 where the "
-        "rotation about the TRA is a mode)",
+        f"TRA-eigenvector residual sqrt(r' M^-1 r / f' M^-1 f): {result.residual:.4g} "
+        "(f = K q_T, r = f - rho M q_T, q_T = [0; TRA], rho = q_T' K q_T / q_T' M q_T: 0 where "
+        "the rotation about the TRA is a mode)",
         f"roll mode (variant {result.variant}): mode {result.roll_mode + 1} at "
         f"{result.roll_frequency_hz:.4f} Hz, TRA purity (M-weighted MAC with the rotation about "
         f"the TRA) {result.tra_purity:.4f}",
