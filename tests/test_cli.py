@@ -294,3 +294,15 @@ def test_check_lists_the_excitations_with_their_frequencies(tmp_path):
     assert "idle_to_drive order 2, 600-3000 rpm (20-100 Hz), on engine" in result.stdout
     document = json.loads(run_cli("check", OEM, "--json").stdout)
     assert document["excitations"] == ["idle", "idle_to_drive"]
+
+
+def test_check_summarizes_the_optimization_and_the_tolerances():
+    """oem.yaml's six variable entries (three positions, three stiffnesses) have three
+    components each: 18 design variables."""
+    text = run_cli("check", OEM).stdout
+    assert "  optimization: variant 12dof, 18 design variables (6 entries)" in text
+    assert "    constraints:  frequency_band_hz, min_separation_hz" in text
+    assert "  tolerances: +-10 % stiffness (u, v, w of left, right, rear," in text
+    document = json.loads(run_cli("check", OEM, "--json").stdout)
+    assert len(document["optimization"]["design_variables"]) == 18
+    assert document["optimization"]["objective"] == ["decoupling", "body_response"]

@@ -7,8 +7,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..analysis.modal import ModalResult
+from ..criteria.base import Section
 from ..model import System
 from ..problem import OrderExcitation, Problem
+from ..tolerances import tolerance_set
 from ..units import to_mm, to_n_per_mm
 from .elements import resolved_document, resolved_lines
 from .files import csv_text, to_json, write_atomic
@@ -337,6 +339,8 @@ def check_document(problem: Problem, systems: list[System], warnings: list[str])
         "crank_axis": None if problem.crank_axis is None else list(problem.crank_axis),
         "stiffness_ratio": problem.stiffness_ratio,
         "excitations": list(problem.excitations),
+        "optimization": _optimization_document(problem),
+        "tolerances": _tolerances(problem, systems),
         "load_cases": [c.name for c in problem.load_cases],
         "limited_mounts": _limited_mounts(problem),
         "warnings": warnings,
@@ -362,6 +366,51 @@ def _excitation_summary(excitation) -> str:
         return f"order {excitation.order:g}, {rpm} ({low:.4g}-{high:.4g} Hz), on {excitation.body}"
     bodies = ", ".join(dict.fromkeys(load.body for load in excitation.loads))
     return f"{excitation.frequency_hz:g} Hz, loads on {bodies}"
+
+
+def _optimization_lines(problem: Problem, systems: list[System]) -> list[str]:
+    """What the optimization and tolerance blocks put in force, by their YAML keys."""
+    lines = []
+    settings = problem.optimization
+    if settings is not None:
+        count = sum(len(v.parameters) for v in settings.variables)
+        lines.append(
+            f"  optimization: variant {settings.variant}, {count} design variables "
+            f"({len(settings.variables)} entries)"
+        )
+        for section in Section:
+            keys = [c.key for c in settings.criteria if c.section is section]
+            lines.append(f"    {section.value + ':':<13} {', '.join(keys) or 'none'}")
+        if settings.robust is not None:
+            lines.append(f"    robust:       {settings.robust.method}")
+    described = _tolerances(problem, systems)
+    if described:
+        lines.append(f"  tolerances: {described}")
+    return lines
+
+
+def _tolerances(problem: Problem, systems: list[System]) -> str | None:
+    """The tolerances as they scatter the optimized variant (else the first)."""
+    if problem.tolerances is None or not systems:
+        return None
+    chosen = problem.optimization.variant if problem.optimization else None
+    system = next((s for s in systems if s.variant.name == chosen), systems[0])
+    described = tolerance_set(system, problem.tolerances).describe()
+    return f"{described} (variant {system.variant.name})"
+
+
+def _optimization_document(problem: Problem) -> dict | None:
+    settings = problem.optimization
+    if settings is None:
+        return None
+    return {
+        "variant": settings.variant,
+        "design_variables": [p for v in settings.variables for p in v.parameters],
+        **{
+            section.value: [c.key for c in settings.criteria if c.section is section]
+            for section in Section
+        },
+    }
 
 
 def _limited_mounts(problem: Problem) -> list[str]:
@@ -408,6 +457,7 @@ def format_check(
         lines.append(f"  static stiffness: stiffness / {problem.stiffness_ratio:g} by default")
     if problem.limits:
         lines.append(f"  limits on:  {', '.join(_limited_mounts(problem))}")
+    lines += _optimization_lines(problem, systems)
     lines.append(f"  warnings:   {len(warnings)}")
     if verbose:
         lines += resolved_lines(problem)
