@@ -143,6 +143,17 @@ BAD_OPTIMIZATION = {
         "path: mounts.left.colour,",
         "optimization.variables[0].path: unknown path 'mounts.left.colour'",
     ),
+    "field typo": (
+        "path: mounts.left.position,",
+        "path: mounts.left.stifness,",
+        "optimization.variables[0].path: unknown path 'mounts.left.stifness' (did you mean "
+        "'stiffness'?)",
+    ),
+    "mount typo": (
+        "path: mounts.left.position,",
+        "path: mounts.lefft.position,",
+        "optimization.variables[0].path: no mount 'lefft' (did you mean 'left'?)",
+    ),
     "lower above upper": (
         "lower: [28, 112, 109.2]",
         "lower: [58, 112, 109.2]",

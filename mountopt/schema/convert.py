@@ -45,6 +45,7 @@ from ..units import FILE_UNITS, MM, N_PER_MM, STANDARD_GRAVITY
 from . import forms
 from .dynamics import hydraulic_warning, mount_dynamics, table_loss_warning
 from .excitations import excitations as excitation_blocks
+from .fields import did_you_mean
 from .messages import located
 from .models import (
     MountIn,
@@ -566,10 +567,13 @@ def _design_variable(
     where = ("optimization", "variables", index)
     match = DESIGN_PATH.match(spec.path)
     if not match:
+        parts = spec.path.split(".")
+        typed = ".".join(parts[2:]) if len(parts) > 2 and parts[0] == "mounts" else ""
+        hint = did_you_mean(typed, DESIGN_FIELDS) if typed else ""
         return None, [
             (
                 (*where, "path"),
-                f"unknown path '{spec.path}'; a design path is mounts.<name>.<field>, with "
+                f"unknown path '{spec.path}'{hint}; a design path is mounts.<name>.<field>, with "
                 f"<field> one of {', '.join(DESIGN_FIELDS)}, optionally with one component "
                 "(.x/.y/.z or .u/.v/.w)",
             )
@@ -579,8 +583,8 @@ def _design_variable(
         message = f"'{mount_name}' is a torque rod; rods are not design variables"
         return None, [((*where, "path"), message)]
     if mount_name not in mounts:
-        known = ", ".join(mounts)
-        return None, [((*where, "path"), f"no mount '{mount_name}' (known: {known})")]
+        known, hint = ", ".join(mounts), did_you_mean(mount_name, list(mounts))
+        return None, [((*where, "path"), f"no mount '{mount_name}'{hint} (known: {known})")]
     components, to_si = DESIGN_COMPONENTS[field_name], FILE_UNITS[field_name]
     if part is not None and part not in components:
         allowed = ", ".join(components) or "none"

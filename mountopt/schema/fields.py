@@ -169,6 +169,14 @@ LossFactor = Annotated[float, in_domain(limits.LOSS_FACTOR)]
 Frequency = Annotated[float, in_domain(limits.FREQUENCY), Field(gt=0)]
 
 
+def did_you_mean(word: str, allowed: list[str] | tuple[str, ...]) -> str:
+    """` (did you mean 'x'?)` for the likely typo of `word` among `allowed`, or ''."""
+    import difflib  # only for a message: not on every command's start
+
+    close = difflib.get_close_matches(word[:100], list(allowed), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
 class StrictModel(BaseModel):
     """Unknown keys are errors, with a suggestion for the likely typo."""
 
@@ -181,10 +189,7 @@ class StrictModel(BaseModel):
             allowed = list(cls.model_fields)
             for key in data:
                 if key not in allowed:
-                    import difflib  # only for a message: not on every command's start
-
-                    close = difflib.get_close_matches(str(key)[:100], allowed, n=1)
-                    hint = f" (did you mean '{close[0]}'?)" if close else ""
+                    hint = did_you_mean(str(key), allowed)
                     raise PydanticCustomError(
                         UNKNOWN_KEY,
                         "unknown key {shown}{hint}; allowed keys: {allowed}",
