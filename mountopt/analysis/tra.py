@@ -39,7 +39,9 @@ def crank_axis(problem: Problem, needed_by: str) -> np.ndarray:
         raise InputError(
             [
                 f"{CRANK_AXIS_FIELD}: {needed_by} needs the powertrain's crank axis; write "
-                f"`powertrain: {{body: {problem.powertrain}, crank_axis: [0, 1, 0]}}`"
+                f"`powertrain: {{body: {problem.powertrain}, crank_axis: [x, y, z]}}`, the "
+                "crankshaft's direction in vehicle axes ([0, 1, 0] for a transverse engine "
+                "along Y, [1, 0, 0] for a longitudinal one)"
             ]
         )
     return np.asarray(problem.crank_axis, float)
