@@ -196,7 +196,8 @@ CLI_ERRORS = {
     "tra": (
         ("tra",),
         _no_crank,
-        "powertrain.crank_axis: the TRA needs the powertrain's crank axis; write `powertrain: {body: engine, crank_axis: [x, y, z]}`",
+        "powertrain.crank_axis: the TRA needs the powertrain's crank axis; write "
+        "`powertrain: {body: engine, crank_axis: [x, y, z]}`",
     ),
     "modes": (("modes", "--frame", "tra"), _no_crank, "powertrain.crank_axis: the TRA frame"),
     "static": (("static", "--case", "wot"), lambda d: None, "--case: unknown load case 'wot'"),
