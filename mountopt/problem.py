@@ -198,6 +198,14 @@ class Problem:
     def mount(self, name: str) -> Mount:
         return next(m for m in self.mounts if m.name == name)
 
+    def limits_of(self, case: LoadCase) -> Limits:
+        """The limits a load case is checked against: its own, else the problem's."""
+        return self.limits if case.limits is None else case.limits
+
+    @property
+    def any_limits(self) -> bool:
+        return bool(self.limits) or any(c.limits for c in self.load_cases)
+
     def variant(self, name: str | None = None) -> Variant:
         """The named variant, or the default (first) one."""
         if name is None:
@@ -228,6 +236,7 @@ class LoadCase:
     name: str
     gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     loads: tuple[PointLoad, ...] = ()
+    limits: Limits | None = None  # the case's own limits (None: the problem's `limits`)
 
 
 Limit = tuple[float, float, float] | None  # the largest |value| along u, v, w; None: none

@@ -295,3 +295,64 @@ def test_the_multipliers_of_the_new_constraints_are_the_sensitivity_per_degree_a
     claimed = sum(a.sensitivity * np.sign(a.bound) for a in active)  # d objective / d limit
     central = (_objective(problem(limit + step)) - _objective(problem(limit - step))) / (2 * step)
     assert claimed == pytest.approx(central, rel=5e-3)
+
+
+def _case_limited(curb: dict, top: dict):
+    """oem.yaml with `static_limits`, the curb and WOT-forward cases, the top-level limits
+    `top` and the curb case's own `curb`."""
+    import yaml
+    from builders import edited_oem
+
+    from mountopt.schema import problem_from_document
+
+    def change(document):
+        document["load_cases"] = {
+            "curb": {**document["load_cases"]["curb"], "limits": curb},
+            "wot_first": document["load_cases"]["wot_first"],
+        }
+        document["limits"] = top
+        document["optimization"]["constraints"]["static_limits"] = True
+
+    return problem_from_document(
+        yaml.safe_load(edited_oem(change)), str(ROOT / "problems" / "oem.yaml")
+    )
+
+
+def test_a_load_cases_own_limits_replace_the_top_level_ones_kind_by_kind(oem):
+    """curb: its own deflection limits and the top-level force ones; wot_first: the top
+    level's alone (no deflection limit). A non-binding second case leaves the optimum of the
+    curb limit alone where it was (the same F1 as the one-case problem)."""
+    engine = {m: [8, 8, 5] for m in ("left", "right", "rear")}
+    problem = _case_limited({"deflection_mm": engine}, {"force_n": {"default": [1e5] * 3}})
+    curb, wot = problem.load_cases
+    assert curb.limits.deflection[0] == pytest.approx((8 * MM, 8 * MM, 5 * MM))
+    assert curb.limits.deflection[3] is None and curb.limits.force[3] == (1e5,) * 3
+    assert problem.limits_of(wot) is problem.limits and not problem.limits.deflection[0]
+    result = analyse_static(build_system(problem, "12dof"))
+    (curb_left, *_), (wot_left, *_) = (case.elements for case in result.cases)
+    deflection_limit = np.array([8, 8, 5]) * MM
+    assert curb_left.margin == pytest.approx(
+        min(1 - np.max(np.abs(curb_left.deflection) / deflection_limit),
+            1 - np.max(np.abs(curb_left.force)) / 1e5)
+    )  # fmt: skip
+    assert wot_left.margin == pytest.approx(1 - np.max(np.abs(wot_left.force)) / 1e5)
+    solution = _solved(problem)
+    assert "in 'curb', deflection w -5 mm" in _active(solution, "static_limits").detail
+    bounds = prepare(problem).transcription.nlp
+    upper = bounds.ubg[bounds.template.constraints["static_deflection"]]
+    assert np.isfinite(upper[:9]).all() and np.isinf(upper[9:]).all()  # curb's 9, then wot's
+    alone = _with(
+        oem,
+        StaticLimits(),
+        load_cases=oem.load_cases[:1],
+        limits=Limits(deflection=((8 * MM, 8 * MM, 5 * MM),) * 3 + (None,) * 4),
+    )
+    assert solution.optimal.decoupling == pytest.approx(_solved(alone).optimal.decoupling, 1e-6)
+
+
+def test_an_unknown_mount_in_a_cases_limits_names_its_path():
+    from mountopt.errors import InputError
+
+    with pytest.raises(InputError) as raised:
+        _case_limited({"deflection_mm": {"lft": [8, 8, 5]}}, {})
+    assert "load_cases.curb.limits.deflection_mm.lft: unknown mount 'lft'" in str(raised.value)

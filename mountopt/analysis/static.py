@@ -156,9 +156,9 @@ def analyse_static(
     cases = problem.load_cases if cases is None else tuple(cases)
     displacements = responses(system, p, cases)
     maps, stiffness = system.local_deflections(p)
-    limits = problem.limits
     results = []
     for k, case in enumerate(cases):
+        limits = problem.limits_of(case)
         q = displacements[:, k]
         bodies = tuple(
             BodyDisplacement(body.name, *_cg_motion(system, body.name, q))

@@ -7,7 +7,9 @@ for every load case c and every element e and axis (u, v, w) with a limit; K_s i
 stiffness (`static_stiffness`, or the dynamic stiffness / `stiffness_ratio`), F_c the case's
 gravity and point loads. Each response q_c is a variable held by its residual (see
 `statics`); the limits are two-sided bounds on linear expressions of it, in mm and kN. In the
-file: `optimization.constraints.static_limits: true`, with top-level `load_cases` and `limits`.
+file: `optimization.constraints.static_limits: true`, with top-level `load_cases` and `limits`;
+a case's own `limits` replace the top-level ones for that case, kind by kind (an element
+limited in one case alone is unbounded, +-inf, in the others).
 """
 
 from __future__ import annotations
@@ -69,9 +71,34 @@ def _carried(setup: Setup, limits: tuple[Limit, ...]) -> tuple[Limit, ...]:
     return tuple(limit if carrying[e] else None for e, limit in enumerate(limits))
 
 
-def _bounds(limits: tuple[Limit, ...], cases: int, scale: float) -> tuple[np.ndarray, np.ndarray]:
-    values = np.array([v for limit in limits if limit is not None for v in limit]) * scale
-    upper = np.tile(values, cases)
+def _case_limits(setup: Setup, kind: str) -> list[tuple[Limit, ...]]:
+    """Each load case's limits of one kind ("deflection" or "force"), one per mount."""
+    problem = setup.problem
+    blank = (None,) * len(problem.mounts)
+    return [getattr(problem.limits_of(c), kind) or blank for c in problem.load_cases]
+
+
+def _union(by_case: list[tuple[Limit, ...]]) -> tuple[Limit, ...]:
+    """A limit for each element that has one in some case (which rows the NLP has)."""
+    return tuple(
+        next((limit for limit in element if limit is not None), None)
+        for element in zip(*by_case, strict=True)
+    )
+
+
+def _bounds(
+    setup: Setup, by_case: list[tuple[Limit, ...]], scale: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each case's bounds on the rows of every element limited in some case: its own limit,
+    or +-inf where this case sets none."""
+    rows = _carried(setup, _union(by_case))
+    values = [
+        (limits[e] if limits[e] is not None else (np.inf,) * 3)
+        for limits in by_case
+        for e, row in enumerate(rows)
+        if row is not None
+    ]
+    upper = np.array(values, float).ravel() * scale
     return -upper, upper
 
 
@@ -89,7 +116,7 @@ class StaticLimits(Criterion):
         errors = []
         if not context.load_cases:
             errors.append(context.error((), "needs `load_cases`; the file defines none"))
-        if not context.limits:
+        if not context.limits and not any(c.limits for c in context.load_cases):
             errors.append(context.error((), "needs `limits`; the file sets none"))
         if errors:
             raise InputError(errors)
@@ -100,8 +127,8 @@ class StaticLimits(Criterion):
         names = tuple(m.name for m in problem.mounts)
         return Structure(
             tuple(c.name for c in problem.load_cases),
-            _limited(_carried(setup, problem.limits.deflection), names),
-            _limited(_carried(setup, problem.limits.force), names),
+            _limited(_carried(setup, _union(_case_limits(setup, "deflection"))), names),
+            _limited(_carried(setup, _union(_case_limits(setup, "force"))), names),
         )
 
     @staticmethod
@@ -164,15 +191,15 @@ class StaticLimits(Criterion):
 
     def numeric(self, setup: Setup) -> Numbers:
         loads, responses = self._responses(setup, setup.initial.matrices)
-        cases, limits = len(setup.problem.load_cases), setup.problem.limits
+        deflections, forces = (_case_limits(setup, kind) for kind in ("deflection", "force"))
         return Numbers(
             data={
                 "loads": loads.ravel(order="F"),
                 "amplitude": [amplitude(q, setup.dof_scale) for q in responses.T],
             },
             bounds={
-                "static_deflection": _bounds(_carried(setup, limits.deflection), cases, 1 / MM),
-                "static_force": _bounds(_carried(setup, limits.force), cases, 1 / KN),
+                "static_deflection": _bounds(setup, deflections, 1 / MM),
+                "static_force": _bounds(setup, forces, 1 / KN),
             },
         )
 
@@ -191,9 +218,11 @@ class StaticLimits(Criterion):
         deflections = np.einsum("seak,skc->seac", statics.local_maps, responses)
         forces = statics.static_local[..., None] * deflections
         carrying = _carrying(setup.system, batch.parameters[0])
-        limits = problem.limits
-        margins = _batch_margins(deflections, limits.deflection, carrying)
-        margins += _batch_margins(forces, limits.force, carrying)
+        margins = []
+        for c, case in enumerate(problem.load_cases):
+            limits = problem.limits_of(case)
+            margins += _batch_margins(deflections[..., c : c + 1], limits.deflection, carrying)
+            margins += _batch_margins(forces[..., c : c + 1], limits.force, carrying)
         if not margins:  # as `check`: nothing limited, nothing violated
             empty = np.full(len(batch), np.nan)
             return BatchCheck(self.key, self.section, empty, np.zeros(len(batch)))

@@ -414,11 +414,15 @@ def _optimization_document(problem: Problem) -> dict | None:
 
 
 def _limited_mounts(problem: Problem) -> list[str]:
-    limits = problem.limits
+    """The mounts with a limit, at the top level or in any load case."""
+    every = [problem.limits, *(problem.limits_of(c) for c in problem.load_cases)]
     return [
         m.name
         for i, m in enumerate(problem.mounts)
-        if (limits.deflection and limits.deflection[i]) or (limits.force and limits.force[i])
+        if any(
+            (limits.deflection and limits.deflection[i]) or (limits.force and limits.force[i])
+            for limits in every
+        )
     ]
 
 
@@ -455,7 +459,7 @@ def format_check(
     if problem.load_cases:
         lines.append(f"  load cases: {', '.join(c.name for c in problem.load_cases)}")
         lines.append(f"  static stiffness: stiffness / {problem.stiffness_ratio:g} by default")
-    if problem.limits:
+    if problem.any_limits:
         lines.append(f"  limits on:  {', '.join(_limited_mounts(problem))}")
     lines += _optimization_lines(problem, systems)
     lines.append(f"  warnings:   {len(warnings)}")

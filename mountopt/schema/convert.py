@@ -48,6 +48,7 @@ from .excitations import excitations as excitation_blocks
 from .fields import did_you_mean
 from .messages import located
 from .models import (
+    LimitsIn,
     MountIn,
     OptimizationIn,
     ProblemIn,
@@ -268,27 +269,53 @@ def _load_cases(
 DEFAULT_LIMIT = "default"
 
 
+_LIMIT_KINDS = (("deflection_mm", "deflection", MM), ("force_n", "force", 1.0))
+
+
+def _resolved_limits(
+    given: LimitsIn, names: list[str], where: tuple, inherited: Limits | None = None
+) -> tuple[Limits, Problems]:
+    """Per element in file order: its own limit, else `default`, else none (SI). With
+    `inherited` (a load case's), a kind the block does not give is the inherited one."""
+    errors: Problems = []
+    resolved = {}
+    for key, kind, scale in _LIMIT_KINDS:
+        if inherited is not None and key not in given.model_fields_set:
+            resolved[kind] = getattr(inherited, kind)
+            continue
+        entries = getattr(given, key)
+        for name in entries:
+            if name != DEFAULT_LIMIT and name not in names:
+                message = f"unknown mount '{name}' (known: {', '.join(names)}; or 'default')"
+                errors.append(((*where, key, name), message))
+        default = entries.get(DEFAULT_LIMIT)
+        chosen = [entries.get(name, default) for name in names]
+        resolved[kind] = tuple(None if c is None else tuple(v * scale for v in c) for c in chosen)
+    return Limits(**resolved), errors
+
+
 def _limits(parsed: ProblemIn, mounts: list[Mount]) -> tuple[Limits, Problems]:
-    """Per element in file order: its own limit, else `default`, else none (SI)."""
     if parsed.limits is None:
         return Limits(), []
+    return _resolved_limits(parsed.limits, [m.name for m in mounts], ("limits",))
+
+
+def _with_case_limits(
+    parsed: ProblemIn, cases: tuple[LoadCase, ...], mounts: list[Mount], limits: Limits
+) -> tuple[tuple[LoadCase, ...], Problems]:
+    """Each load case with its own `limits`, kind by kind over the top-level ones."""
     names = [m.name for m in mounts]
-    errors: Problems = []
-
-    def resolve(limit: str, given: dict, scale: float) -> tuple:
-        for key in given:
-            if key != DEFAULT_LIMIT and key not in names:
-                message = f"unknown mount '{key}' (known: {', '.join(names)}; or 'default')"
-                errors.append((("limits", limit, key), message))
-        default = given.get(DEFAULT_LIMIT)
-        chosen = [given.get(name, default) for name in names]
-        return tuple(None if c is None else tuple(v * scale for v in c) for c in chosen)
-
-    limits = Limits(
-        deflection=resolve("deflection_mm", parsed.limits.deflection_mm, MM),
-        force=resolve("force_n", parsed.limits.force_n, 1.0),
-    )
-    return limits, errors
+    chosen, errors = [], []
+    for case in cases:
+        given = parsed.load_cases[case.name].limits
+        if given is None:
+            chosen.append(case)
+            continue
+        where = ("load_cases", case.name, "limits")
+        own, problems = _resolved_limits(given, names, where, limits)
+        errors += problems
+        chosen.append(replace(case, limits=own))
+    return tuple(chosen), errors
 
 
 MAX_STIFFNESS_PERCENT = 100.0  # a tolerance of 100 % would let a stiffness reach 0
@@ -843,6 +870,8 @@ def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | Non
         raise fail(crank_errors)
     load_cases, case_errors = _load_cases(parsed, bodies, crank)
     limits, limit_errors = _limits(parsed, mounts)
+    load_cases, case_limit_errors = _with_case_limits(parsed, load_cases, mounts, limits)
+    limit_errors += case_limit_errors
     tolerances, tolerance_errors = _tolerances(parsed, mounts)
     if excitation_errors or case_errors or limit_errors or tolerance_errors:
         raise fail(excitation_errors + case_errors + limit_errors + tolerance_errors)

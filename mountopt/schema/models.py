@@ -360,16 +360,6 @@ class PointLoadIn(StrictModel):
     at: Vector3 | None = None  # the force's point, in the file's length unit; default: the CG
 
 
-class LoadCaseIn(StrictModel):
-    gravity: Vector3 | None = None  # in g, on every free body at its CG
-    torque: StaticTorqueIn | None = None
-    loads: dict[Name, PointLoadIn] = Field(default_factory=dict)
-
-
-class StiffnessRatioIn(StrictModel):
-    dynamic_to_static: PositiveNumber = 1.0
-
-
 Limit3 = Positive3 | None
 
 
@@ -379,6 +369,17 @@ class LimitsIn(StrictModel):
 
     deflection_mm: dict[Name, Limit3] = Field(default_factory=dict)
     force_n: dict[Name, Limit3] = Field(default_factory=dict)
+
+
+class LoadCaseIn(StrictModel):
+    gravity: Vector3 | None = None  # in g, on every free body at its CG
+    torque: StaticTorqueIn | None = None
+    loads: dict[Name, PointLoadIn] = Field(default_factory=dict)
+    limits: LimitsIn | None = None  # this case's own, kind by kind over the top-level ones
+
+
+class StiffnessRatioIn(StrictModel):
+    dynamic_to_static: PositiveNumber = 1.0
 
 
 # --- tolerances of the parts ---------------------------------------------------------------
