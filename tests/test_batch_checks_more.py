@@ -39,6 +39,11 @@ def _with_constraints(document: dict) -> None:
         "deflection_mm": {mount: [40, 40, 40] for mount in mounts},
         "force_n": {mount: [3500, 3500, 3500] for mount in mounts},
     }
+    # and one case with its own deflection limits (looser, the rear mount's unlimited), its
+    # force limits the top level's: the batch must read each case's own
+    document["load_cases"]["wot_first"]["limits"] = {
+        "deflection_mm": {"left": [50, 50, 50], "right": [50, 50, 50]}
+    }
 
 
 @pytest.fixture(scope="module")
