@@ -197,21 +197,34 @@ def _silenced():
         os.close(devnull)
 
 
-def negative_limits(options: dict | None, path: tuple[str, ...] = ()) -> list[tuple]:
-    """(path, value) of each limit option (a name that starts with `max_`, at any depth)
-    given a negative number: some plugins take it and stop at once (sqpmethod's max_iter:
-    -3 runs no iteration), where it is surely a slip."""
+LARGEST_COUNT = 2**31 - 1  # CasADi and IPOPT keep iteration counts in a C int
+
+
+def _limit_problem(name: str, value: object) -> str | None:
+    """What is wrong with a limit option's value, if anything: some plugins take a negative,
+    infinite or huge count and stop at once (sqpmethod's max_iter: -3 runs no iteration)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None if not isinstance(value, bool) else f"{str(value).lower()}: a limit is a number"
+    if not np.isfinite(value):
+        return f"{value}: a limit must be a finite number"
+    if value < 0:
+        return f"{value:g}: a limit must be 0 or more"
+    if "iter" in name and (value != int(value) or value > LARGEST_COUNT):
+        return f"{value:g}: an iteration limit is a whole number up to {LARGEST_COUNT}"
+    return None
+
+
+def limit_problems(options: dict | None, path: tuple[str, ...] = ()) -> list[tuple]:
+    """(path, message) of each limit option (a name that starts with `max_`, at any depth)
+    whose value is surely a slip: negative, not finite, a boolean, or a count no C int holds.
+    (Other wrong types are the plugin's to refuse.)"""
     found: list[tuple] = []
     for key, value in (options or {}).items():
+        name = str(key).rsplit(".", 1)[-1]
         if isinstance(value, dict):
-            found += negative_limits(value, (*path, str(key)))
-        elif (
-            str(key).rsplit(".", 1)[-1].startswith("max_")
-            and isinstance(value, int | float)
-            and not isinstance(value, bool)
-            and value < 0
-        ):
-            found.append(((*path, str(key)), value))
+            found += limit_problems(value, (*path, str(key)))
+        elif name.startswith("max_") and (problem := _limit_problem(name, value)):
+            found.append(((*path, str(key)), problem))
     return found
 
 

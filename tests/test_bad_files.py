@@ -397,6 +397,15 @@ def test_design_bounds_lie_in_the_fields_own_domain(tmp_path, variable, expected
             "{name: ipopt, options: {ipopt: {max_cpu_time: -1.5}}}",
             "optimization.solver.options.ipopt.max_cpu_time: -1.5: a limit must be 0 or more",
         ),
+        (  # sqpmethod and IPOPT take these too, and run no iteration
+            "{name: ipopt, options: {ipopt: {max_iter: .inf}}}",
+            "optimization.solver.options.ipopt.max_iter: inf: a limit must be a finite number",
+        ),
+        (
+            "{options: {max_iter: 1e300}}",
+            "optimization.solver.options.max_iter: 1e+300: an iteration limit is a whole number",
+        ),
+        ("{options: {max_iter: true}}", "optimization.solver.options.max_iter: true: a limit"),
     ],
 )
 def test_check_validates_the_solver_with_its_line(tmp_path, solver, expected):

@@ -200,6 +200,23 @@ def _settle(choice: Choice, settings: Optimization, setup: Setup) -> tuple[Optim
     return _with_transcription(settings, kind), note
 
 
+def _require_tolerances(setup: Setup) -> None:
+    """A robust form needs a toleranced element that carries load in the variant: else it
+    would be the nominal NLP under another name."""
+    if setup.settings.robust is None or setup.problem.tolerances is None:
+        return
+    from ..transcription.common import setup_tolerances
+
+    if not setup_tolerances(setup).parameters:
+        raise InputError(
+            [
+                "optimization.robust: no toleranced element carries load in variant "
+                f"'{setup.system.variant.name}' (tolerances on elements between held bodies "
+                "scatter nothing), so there is nothing to be robust against"
+            ]
+        )
+
+
 def _check_carried_options(settings: Optimization, why: str) -> None:
     """Options given for the reduced transcription's default solver, carried to the full
     one's: an error that says the solver changed, where that one refuses them."""
@@ -287,6 +304,7 @@ def prepare(
     if design is not None:
         at_start = setup.space.parameters(design, setup.system.parameters.nominal)
         setup = Setup.build(problem, settings, setup.initial.p, at_start)
+    _require_tolerances(setup)
     settings, fallback = _settle(choice, settings, setup)
     setup = replace(setup, settings=settings)
     module = reduced if settings.solver.transcription == Kind.REDUCED else full_space
@@ -513,7 +531,8 @@ def solve(
         nlp = nlp.with_parameters({EPSILON: parameter})
     run = _run(prepared, solver, nlp)
     successor = solvers.fallback(prepared.settings.solver.name)
-    if successor is not None and run.status in STOPPED_SHORT:
+    tuned = bool(prepared.settings.solver.options)  # the user's own options: their result
+    if successor is not None and not tuned and run.status in STOPPED_SHORT:
         # the preset's successor from the same start, with its own defaults (the options
         # given were the first solver's); its solver is built (and kept) too. An SQP's
         # infeasibility (its elastic mode gave up, often at the first QP, with no point) is

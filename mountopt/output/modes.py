@@ -395,8 +395,10 @@ def _tolerances(problem: Problem, systems: list[System]) -> str | None:
         return None
     chosen = problem.optimization.variant if problem.optimization else None
     system = next((s for s in systems if s.variant.name == chosen), systems[0])
-    described = tolerance_set(system, problem.tolerances).describe()
-    return f"{described} (variant {system.variant.name})"
+    tolerances = tolerance_set(system, problem.tolerances)
+    if not tolerances.parameters:
+        return f"none on an element that carries load in variant {system.variant.name}"
+    return f"{tolerances.describe()} (variant {system.variant.name})"
 
 
 def _optimization_document(problem: Problem) -> dict | None:

@@ -526,6 +526,17 @@ DESIGN_DOMAINS = {
 }
 
 
+ROUND_TRIP = 1e-12  # relative: a value converted to SI and back differs from its text by less
+
+
+def _snapped(value: float, lower: float, upper: float) -> float:
+    """`value` on a bound that it equals but for the unit conversion's rounding."""
+    for bound in (lower, upper):
+        if abs(value - bound) <= ROUND_TRIP * max(1.0, abs(bound)):
+            return bound
+    return value
+
+
 def _start_outside(
     where: tuple, spec, chosen: tuple, lower: tuple, initial: tuple, upper: tuple
 ) -> Problems:
@@ -645,6 +656,10 @@ def _design_variable(
     if errors:
         return None, errors
     lower, upper, initial = values["lower"], values["upper"], values["initial"]
+    if spec.initial is None:  # the file's value came back from SI: 125.1 as 125.09999999999999
+        initial = tuple(
+            _snapped(x, lo, hi) for lo, x, hi in zip(lower, initial, upper, strict=True)
+        )
     if any(lo > hi for lo, hi in zip(lower, upper, strict=True)):
         errors.append(((*where,), f"lower {_listed(lower)} exceeds upper {_listed(upper)}"))
     elif any(not lo <= x <= hi for lo, x, hi in zip(lower, initial, upper, strict=True)):
@@ -780,13 +795,11 @@ def _optimization(
         _, _, reason = error.messages[0].partition(": ")
         messages.append(located(document, ("optimization", "solver", "name"), reason))
     else:
-        negative = solvers.negative_limits(spec.solver.options)
+        slips = solvers.limit_problems(spec.solver.options)
         where = ("optimization", "solver", "options")
-        for path, value in negative:
-            messages.append(
-                located(document, (*where, *path), f"{value:g}: a limit must be 0 or more")
-            )
-        refused = None if negative else solvers.refused_options(name, spec.solver.options)
+        for path, problem in slips:
+            messages.append(located(document, (*where, *path), problem))
+        refused = None if slips else solvers.refused_options(name, spec.solver.options)
         if refused:
             messages.append(located(document, ("optimization", "solver", "options"), refused))
     context = Conversion(

@@ -104,20 +104,39 @@ def damping_note(problem: Problem, flag: str = "--loss-factor") -> str:
     )
 
 
+def singular_response(field: str, variant: str, where: str) -> InputError:
+    """The error for a dynamic stiffness that is singular at a point of the grid."""
+    return InputError(
+        [
+            f"{field}: the response of variant '{variant}' is unbounded at {where}, where its "
+            "dynamic stiffness is singular (an undamped mode exactly on a point of the grid, "
+            "or a DOF that no element holds)"
+        ]
+    )
+
+
 RESONANCE_TOLERANCE = 1e-6  # relative: an undamped response there is amplified over 1e5 times
 
 
 def on_resonance(system: System, frequencies_hz: np.ndarray) -> list[str]:
-    """Warnings for the points of an undamped, constant-stiffness system's grid that lie on
-    one of its natural frequencies (within 1e-6): the response computed there is numerically
-    singular, its size set by rounding. (An element with frequency-dependent stiffness moves
-    the natural frequencies with the point: not checked.)"""
-    if system.frequency_dependent or system.matrices().damping.any():
+    """Warnings for the points of a constant-stiffness system's grid that lie on one of its
+    undamped natural frequencies (within 1e-6): the response computed there is numerically
+    singular, its size set by rounding. A mode is undamped where its effective loss factor
+    phi' D phi / omega^2 is below 1e-6: a mode that strains no damped element stays so in a
+    damped system. (An element with frequency-dependent stiffness moves the natural
+    frequencies with the point: not checked.)"""
+    if system.frequency_dependent:
         return []
-    natural = analyse(system).frequencies_hz
+    matrices = system.matrices()
+    modal = analyse(system)
+    natural = modal.frequencies_hz
+    shapes = modal.shapes  # mass-normalized: phi' K phi = omega^2
+    modal_damping = np.einsum("ij,ik,kj->j", shapes, matrices.damping, shapes)
+    undamped = np.abs(modal_damping) <= RESONANCE_TOLERANCE * np.abs(modal.eigenvalues)
     warnings = []
     for index, value in enumerate(natural):
-        hits = frequencies_hz[np.abs(frequencies_hz - value) <= RESONANCE_TOLERANCE * value]
+        near = np.abs(frequencies_hz - value) <= RESONANCE_TOLERANCE * value
+        hits = frequencies_hz[near] if undamped[index] else frequencies_hz[:0]
         if len(hits):
             warnings.append(
                 f"variant '{system.variant.name}': {hits[0]:.6g} Hz lies on its undamped mode "
@@ -175,13 +194,7 @@ def _variant_response(problem: Problem, variant: str, excitation, frequencies: n
     try:
         q = frequency_responses(system, frequencies, load_vector(system, excitation))
     except np.linalg.LinAlgError:
-        raise InputError(
-            [
-                f"frequency_range: the response of variant '{variant}' is unbounded at a "
-                "frequency of the range, where its dynamic stiffness is singular (an undamped "
-                "mode exactly on a point of the grid, or a DOF that no element holds)"
-            ]
-        ) from None
+        raise singular_response("frequency_range", variant, "a frequency of the range") from None
     bodies = {}
     for body in problem.body_names:
         amplitudes = np.zeros((len(frequencies), 6), complex)

@@ -14,8 +14,8 @@ import numpy as np
 from .. import limits
 from ..analysis.isolation import SpeedResponse, speed_response
 from ..model import build_system
-from ..problem import OrderExcitation, Problem
-from .frf import damping_note, named_excitation, named_variants, on_resonance
+from ..problem import Excitation, OrderExcitation, Problem
+from .frf import damping_note, named_excitation, named_variants, on_resonance, singular_response
 
 DEFAULT_POINTS = 121  # every 20 rpm over 600-3000 rpm
 
@@ -69,7 +69,11 @@ def isolation_study(
     results = []
     for name in (progress or (lambda items: items))(names):
         system = build_system(problem, name)
-        response = speed_response(system, chosen, points)
+        try:
+            response = speed_response(system, chosen, points)
+        except np.linalg.LinAlgError:
+            where = "its frequency" if isinstance(chosen, Excitation) else "a speed of its range"
+            raise singular_response(f"excitations.{excitation}", name, where) from None
         note = _stiffness_note(system.frequency_dependent)
         resonances = tuple(on_resonance(system, response.grid.frequencies_hz))
         results.append(VariantIsolation(name, response, note, resonances))

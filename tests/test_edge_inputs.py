@@ -1,0 +1,128 @@
+"""What a fourth hostile-input hunt found: each input is legal or plausible, and each once
+crashed with a traceback or was refused for a rounding. Each test failed before its fix."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import yaml
+from builders import edited_oem
+
+from mountopt.errors import InputError
+from mountopt.optimize import prepare, solve
+from mountopt.schema import problem_from_document
+from mountopt.studies.frf import frequency_response
+from mountopt.studies.isolation import isolation_study
+
+BUSHINGS = ("left_front", "right_front", "left_rear", "right_rear")
+
+
+def _oem(change) -> object:
+    return problem_from_document(yaml.safe_load(edited_oem(change)))
+
+
+def test_a_robust_solve_with_tolerances_on_held_elements_alone_is_refused_by_field():
+    """In 6dof the body is held: its bushings carry nothing, so tolerances on them alone
+    scatter nothing; the robust form would be the nominal NLP."""
+
+    def change(document):
+        document["tolerances"] = {"stiffness_percent": {b: 10 for b in BUSHINGS}}
+        document["optimization"]["variant"] = "6dof"
+        document["optimization"]["robust"] = {"method": "worst_case"}
+        document["optimization"]["objective"] = {"decoupling": {"weight": 1.0}}
+
+    with pytest.raises(InputError) as raised:
+        prepare(_oem(change))
+    assert "optimization.robust: no toleranced element carries load in variant '6dof'" in str(
+        raised.value
+    )
+
+
+def _square(tmp_path, damped: bool = False):
+    """A 100 kg engine on four equal mounts in a square (100 N/mm on every axis): its bounce
+    mode is sqrt(4 k / m) / 2 pi, exactly, and lies on the excitation's frequency. `damped`
+    adds a damped mount e at the CG (10 N/mm) and frees the yaw too."""
+    k, m = 100e3, 100.0
+    bounce = math.sqrt((4 * k + (10e3 if damped else 0)) / m) / (2 * math.pi)
+    mounts = [
+        {
+            "name": n,
+            "connects": ["engine", "ground"],
+            "position": [x, y, 0],
+            "stiffness": [100, 100, 100],
+        }
+        for n, x, y in (("a", -300, -300), ("b", 300, -300), ("c", -300, 300), ("d", 300, 300))
+    ]
+    if damped:  # at the CG: the yaw about it does not strain it
+        mounts.append(
+            {"name": "e", "connects": ["engine", "ground"], "position": [0, 0, 0],
+             "stiffness": [10, 10, 10], "loss_factor": 0.1}
+        )  # fmt: skip
+    document = {
+        "name": "square",
+        "bodies": {"engine": {"mass": m, "cg": [0, 0, 0], "inertia": {"xx": 5, "yy": 5, "zz": 5}}},
+        "mounts": mounts,
+        "variants": {"v": {"free": {"engine": ["z", "rz"] if damped else ["z"]}}},
+        "excitations": {
+            "shake": {"frequency_hz": bounce, "loads": {"engine": {"force": [0, 0, 100]}}}
+        },
+    }
+    return problem_from_document(document), bounce
+
+
+def test_isolation_exactly_on_an_undamped_mode_is_an_error_not_a_traceback(tmp_path):
+    problem, _ = _square(tmp_path)
+    with pytest.raises(InputError) as raised:
+        isolation_study(problem, "shake")
+    assert "excitations.shake: the response of variant 'v' is unbounded at its frequency" in str(
+        raised.value
+    )
+
+
+def test_a_mode_that_strains_no_damped_element_is_warned_in_a_damped_system(tmp_path):
+    """A damped mount e at the CG, the engine free in z and rz: the bounce strains e (damped,
+    no warning), the yaw about the CG does not (undamped in a damped system: a warning). The
+    yaw's frequency in closed form: sqrt(sum k (x^2 + y^2) / I_zz) / 2 pi."""
+    problem, bounce = _square(tmp_path, damped=True)
+    yaw = math.sqrt(4 * 100e3 * (0.3**2 + 0.3**2) / 5.0) / (2 * math.pi)
+    near = (1 + 1e-9, 1.5)
+    at_yaw = frequency_response(
+        problem, "shake", frequency_range=(yaw * near[0], yaw * near[1]), points=3
+    )
+    assert (
+        len(at_yaw.warnings) == 1
+        and f"{yaw:.6g} Hz lies on its undamped mode 2" in at_yaw.warnings[0]
+    )
+    at_bounce = frequency_response(
+        problem, "shake", frequency_range=(bounce * near[0], bounce * near[1]), points=3
+    )
+    assert not at_bounce.warnings
+
+
+def test_a_bound_equal_to_the_files_value_holds_it_despite_the_unit_round_trip(tmp_path):
+    """125.1 mm comes back from SI as 125.09999999999999: the bounds 125.1 .. 125.1 hold it."""
+
+    def change(document):
+        document["mounts"][0]["position"][2] = 125.1
+        document["optimization"]["variables"][0] = {
+            "path": "mounts.left.position.z",
+            "lower": 125.1,
+            "upper": 125.1,
+        }
+
+    assert 125.1 * 1e-3 / 1e-3 != 125.1  # the round trip does not give it back exactly
+    problem = _oem(change)
+    (variable, *_) = problem.optimization.variables
+    assert variable.initial == variable.lower == variable.upper
+
+
+def test_sqp_with_the_files_own_options_keeps_its_result(tmp_path):
+    """max_iter: 2 is the user's: sqp stops there, and IPOPT does not take over."""
+
+    def change(document):
+        document["optimization"]["solver"] = {"options": {"max_iter": 2}}
+
+    solution = solve(prepare(_oem(change)))
+    assert solution.solver == "sqp" and solution.iterations == 2
+    assert solution.status == "not_converged"
