@@ -126,3 +126,49 @@ def test_sqp_with_the_files_own_options_keeps_its_result(tmp_path):
     solution = solve(prepare(_oem(change)))
     assert solution.solver == "sqp" and solution.iterations == 2
     assert solution.status == "not_converged"
+
+
+RODS = (  # six rods that hold all six DOFs of a 150 kg engine: no mount at all
+    ("r0", [0, 0, 0], [200, 0, 0]),
+    ("r1", [0, 0, 100], [0, 200, 100]),
+    ("r2", [100, 0, 0], [100, 0, 200]),
+    ("r3", [100, 0, 0], [100, 200, 0]),
+    ("r4", [0, 100, 0], [0, 100, 200]),
+    ("r5", [0, 100, 0], [200, 100, 0]),
+)
+
+
+def _rods_only(tmp_path):
+    document = {
+        "name": "rods",
+        "powertrain": {"body": "engine", "crank_axis": [0, 1, 0]},
+        "bodies": {
+            "engine": {"mass": 150, "cg": [0, 0, 0], "inertia": {"xx": 10, "yy": 6, "zz": 9}}
+        },
+        "mounts": [
+            {
+                "name": n,
+                "connects": ["engine", "ground"],
+                "rod": {"ends": [a, b], "stiffness": [100, 100]},
+            }
+            for n, a, b in RODS
+        ],
+        "variants": {"6dof": {"free": {"engine": "all"}}},
+    }
+    path = tmp_path / "rods.yaml"
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
+
+
+def test_a_powertrain_on_rods_alone_draws_its_layout_and_studies_say_what_they_lack(tmp_path):
+    from conftest import run_cli
+
+    path = _rods_only(tmp_path)
+    tra = run_cli("tra", path, "--out", tmp_path / "tra")
+    assert tra.returncode == 0, tra.stderr
+    assert (tmp_path / "tra" / "layout.png").stat().st_size > 0
+    for method in ("local", "sobol"):
+        run = run_cli("sensitivity", path, "--method", method, "--out", tmp_path / method)
+        assert run.returncode == 2 and "Traceback" not in run.stderr, run.stderr
+        assert "error: mounts: " in run.stderr and "torque rod" in run.stderr
+        assert not (tmp_path / method).exists()

@@ -439,11 +439,11 @@ def layout_chart(title: str, panels: list[LayoutPanel], path: str | Path) -> Pat
 def _draw_panel(ax, panel: LayoutPanel, i: int, j: int, span: float, alpha: float, named: bool):
     """One design in one view (coordinates i, j)."""
     cgs = np.array(list(panel.cgs.values()))
-    positions = np.array([position for position, _ in panel.mounts.values()])
-    local_axes = np.array([rows for _, rows in panel.mounts.values()])
+    positions = np.array([position for position, _ in panel.mounts.values()]).reshape(-1, 3)
+    local_axes = np.array([rows for _, rows in panel.mounts.values()]).reshape(-1, 3, 3)
     ax.plot(cgs[:, i], cgs[:, j], "k+", markersize=12, markeredgewidth=2, alpha=alpha)
     ax.plot(positions[:, i], positions[:, j], "o", color="#555555", markersize=4, alpha=alpha)
-    for k, colour in enumerate(AXIS_COLOURS):
+    for k, colour in enumerate(AXIS_COLOURS if len(positions) else ()):  # rods alone: none
         ax.quiver(
             positions[:, i], positions[:, j], local_axes[:, k, i], local_axes[:, k, j],
             color=colour, angles="xy", scale_units="xy", scale=1 / (0.07 * span), width=0.004,

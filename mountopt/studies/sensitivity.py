@@ -42,7 +42,7 @@ class LocalSensitivity:
     decoupling_derivative: np.ndarray  # (modes, parameters), per SI unit
 
     def is_stiffness(self) -> np.ndarray:
-        return np.array([".stiffness." in name for name in self.parameters])
+        return np.array([".stiffness." in name for name in self.parameters], dtype=bool)
 
     @property
     def frequency_elasticity(self) -> np.ndarray:
@@ -107,6 +107,11 @@ def local_sensitivity(
     constant_stiffness(system, "local")
     require_modes_held(system, "the local sensitivity")  # a zero mode has no (k / f) df / dk
     names = _parameter_names(problem, include_positions)
+    if not names:
+        raise InputError(
+            ["mounts: the problem has no mount whose stiffness the study could vary (a torque "
+             "rod's stiffness is not one of its parameters)"]
+        )  # fmt: skip
     indices = [system.parameters.index(n) for n in names]
     result = analyse(system)
     tracked = body_modes(result, problem.powertrain)
@@ -239,6 +244,11 @@ def sobol_sensitivity(
     if variables is None:
         variables = problem.optimization.variables if problem.optimization else None
     variables = variables or _default_variables(problem)
+    if not variables:
+        raise InputError(
+            ["mounts: no design variables to sample and no mount whose stiffness could stand "
+             "in for them (a torque rod's stiffness is not a parameter)"]
+        )  # fmt: skip
     system = tracked_system(problem, variant)
     constant_stiffness(system, "Sobol")
     space = design_space(variables, system.parameters)
