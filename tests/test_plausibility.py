@@ -56,3 +56,22 @@ def test_stiffness_in_newtons_per_metre_is_warned_and_every_mode_is_high(tmp_pat
     estimate = np.sqrt(total / problem.bodies[0].mass) / (2 * np.pi)
     assert f"about {estimate:.3g} Hz" in warning
     assert analyse(build_system(problem, "6dof")).frequencies_hz[0] > 100
+
+
+def test_an_attachment_in_series_enters_the_estimate(tmp_path):
+    """Brackets of 1 N/mm in series with every mount: k_eff = k ka / (k + ka) on each axis, so
+    the estimate falls below 1 Hz and warns (it took the mount's stiffness alone)."""
+    text = SOURCE.read_text().replace(
+        "    stiffness: [", "    attachment_stiffness: [1, 1, 1]\n    stiffness: ["
+    )
+    path = tmp_path / "brackets.yaml"
+    path.write_text(text)
+    problem = load_problem(path)
+    (warning,) = _slips(problem)
+    effective = sum(
+        k * a / (k + a)
+        for m in problem.mounts
+        for k, a in zip(m.stiffness, m.attachment_stiffness, strict=True)
+    )
+    estimate = np.sqrt(effective / 3 / problem.bodies[0].mass) / (2 * np.pi)
+    assert f"about {estimate:.3g} Hz" in warning

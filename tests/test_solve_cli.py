@@ -149,6 +149,11 @@ BAD_OPTIMIZATION = {
         "optimization.variables[0].path: unknown path 'mounts.left.stifness' (did you mean "
         "'stiffness'?)",
     ),
+    "empty part": (
+        "path: mounts.left.position,",
+        "path: mounts..position,",
+        "optimization.variables[0].path: 'mounts..position' has an empty part",
+    ),
     "mount typo": (
         "path: mounts.left.position,",
         "path: mounts.lefft.position,",

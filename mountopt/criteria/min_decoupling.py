@@ -34,6 +34,7 @@ from .base import (
 )
 
 DEFAULT = "default"
+NEARLY_WHOLE = 0.999  # a minimum rate from here on is met at an exactly symmetric layout alone
 
 
 def fraction(value: Any) -> float:
@@ -100,14 +101,15 @@ class MinDecoupling(Criterion):
         )
 
     def caution(self, settings, modes: int) -> str | None:
-        whole = [d for d, value in self.minimum if value >= 1.0]
+        whole = [(d, value) for d, value in self.minimum if value >= NEARLY_WHOLE]
         if not whole:
             return None
+        listed = ", ".join(f"{d} {100 * value:.10g} %" for d, value in whole)
         return (
-            f"a rate of 100 % ({', '.join(whole)}) means a mode with no motion in any other "
-            "direction, which only an exactly symmetric layout gives: the NLP can meet it at "
-            "such a design alone, so expect the solve to be infeasible; a minimum such as 0.95 "
-            "asks for a nearly pure mode"
+            f"a rate of 100 % or within 0.1 % of it ({listed}) means a mode with (nearly) no "
+            "motion in any other direction, which only an exactly symmetric layout gives: the "
+            "NLP can meet it at such a design alone, so expect the solve to be infeasible; a "
+            "minimum such as 0.95 asks for a nearly pure mode"
         )
 
     def batch_check(self, batch, setup: Setup) -> BatchCheck:

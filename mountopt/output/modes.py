@@ -408,6 +408,7 @@ def _optimization_document(problem: Problem) -> dict | None:
     return {
         "variant": settings.variant,
         "design_variables": [p for v in settings.variables for p in v.parameters],
+        "robust": None if settings.robust is None else str(settings.robust.method),
         **{
             section.value: [c.key for c in settings.criteria if c.section is section]
             for section in Section

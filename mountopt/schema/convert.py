@@ -16,7 +16,7 @@ from .. import limits, solvers
 from ..criteria import REGISTRY
 from ..criteria.base import Conversion, Section
 from ..errors import InputError
-from ..io.yaml import Document
+from ..io.yaml import Document, shown
 from ..problem import (
     DIRECTIONS,
     GROUND,
@@ -606,13 +606,17 @@ def _design_variable(
     match = DESIGN_PATH.match(spec.path)
     if not match:
         parts = spec.path.split(".")
+        if "" in parts:
+            message = f"{shown(spec.path)} has an empty part (two dots, or one at an end)"
+            return None, [((*where, "path"), message)]
         typed = ".".join(parts[2:]) if len(parts) > 2 and parts[0] == "mounts" else ""
         hint = did_you_mean(typed, DESIGN_FIELDS) if typed else ""
         return None, [
             (
                 (*where, "path"),
-                f"unknown path '{spec.path}'{hint}; a design path is mounts.<name>.<field>, with "
-                f"<field> one of {', '.join(DESIGN_FIELDS)}, optionally with one component "
+                f"unknown path {shown(spec.path)}{hint}; a design path is "
+                f"mounts.<name>.<field>, with <field> one of {', '.join(DESIGN_FIELDS)}, "
+                "optionally with one component "
                 "(.x/.y/.z or .u/.v/.w)",
             )
         ]

@@ -7,7 +7,8 @@ Two closed-form checks on the powertrain, no modal analysis:
   of gyration; positions typed in metres put them within a few millimetres;
 - its translational frequency estimate sqrt(k / m) / 2 pi, with k the mean translational
   stiffness of the elements on it, sum of (k_u + k_v + k_w) / 3 (the trace of each element's
-  stiffness, which no rotation changes): mounting systems lie at about 5-30 Hz.
+  stiffness, which no rotation changes; an attachment in series taken on each axis):
+  mounting systems lie at about 5-30 Hz.
 """
 
 from __future__ import annotations
@@ -25,6 +26,16 @@ def _spread(positions: list[tuple[float, float, float]]) -> float:
     return float(np.max(np.linalg.norm(points[:, None] - points[None], axis=2)))
 
 
+def _axial(mount: Mount) -> tuple[float, ...]:
+    """A mount's stiffness along u, v, w with its attachment in series, where it has one."""
+    if mount.attachment_stiffness is None:
+        return mount.stiffness
+    return tuple(
+        k * a / (k + a) if k + a > 0 else 0.0
+        for k, a in zip(mount.stiffness, mount.attachment_stiffness, strict=True)
+    )
+
+
 def unit_slip_warnings(powertrain: Body, mounts: list[Mount], rods: list[Rod]) -> list[str]:
     on = [m for m in mounts if powertrain.name in m.connects]
     rods_on = [r for r in rods if powertrain.name in r.connects]
@@ -38,10 +49,11 @@ def unit_slip_warnings(powertrain: Body, mounts: list[Mount], rods: list[Rod]) -
             warnings.append(
                 f"mounts: the {len(on)} mounts on '{powertrain.name}' lie within "
                 f"{1e3 * spread:.3g} mm of one another, against its radius of gyration of "
-                f"{1e3 * radius:.3g} mm: were the positions typed in metres? They are read in "
-                "mm (units.length)"
+                f"{1e3 * radius:.3g} mm: were the positions typed in metres (they are read in "
+                "mm), or the mass and inertia in other units than kg and kg m^2? Mounts that "
+                "close cannot hold its rotations"
             )
-    trace = sum(sum(m.stiffness) for m in on) + sum(
+    trace = sum(sum(_axial(m)) for m in on) + sum(
         1 / (1 / r.stiffness[0] + 1 / r.stiffness[1]) for r in rods_on
     )
     if trace > 0:
