@@ -10,7 +10,7 @@ import yaml
 from builders import edited_oem
 
 from mountopt.errors import InputError
-from mountopt.optimize import prepare, solve
+from mountopt.optimize import prepare
 from mountopt.schema import problem_from_document
 from mountopt.studies.frf import frequency_response
 from mountopt.studies.isolation import isolation_study
@@ -115,17 +115,6 @@ def test_a_bound_equal_to_the_files_value_holds_it_despite_the_unit_round_trip(t
     problem = _oem(change)
     (variable, *_) = problem.optimization.variables
     assert variable.initial == variable.lower == variable.upper
-
-
-def test_sqp_with_the_files_own_options_keeps_its_result(tmp_path):
-    """max_iter: 2 is the user's: sqp stops there, and IPOPT does not take over."""
-
-    def change(document):
-        document["optimization"]["solver"] = {"options": {"max_iter": 2}}
-
-    solution = solve(prepare(_oem(change)))
-    assert solution.solver == "sqp" and solution.iterations == 2
-    assert solution.status == "not_converged"
 
 
 RODS = (  # six rods that hold all six DOFs of a 150 kg engine: no mount at all

@@ -531,8 +531,7 @@ def solve(
         nlp = nlp.with_parameters({EPSILON: parameter})
     run = _run(prepared, solver, nlp)
     successor = solvers.fallback(prepared.settings.solver.name)
-    tuned = bool(prepared.settings.solver.options)  # the user's own options: their result
-    if successor is not None and not tuned and run.status in STOPPED_SHORT:
+    if successor is not None and run.status in STOPPED_SHORT:
         # the preset's successor from the same start, with its own defaults (the options
         # given were the first solver's); its solver is built (and kept) too. An SQP's
         # infeasibility (its elastic mode gave up, often at the first QP, with no point) is
