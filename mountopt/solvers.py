@@ -53,8 +53,8 @@ class Status(StrEnum):
 @dataclass(frozen=True)
 class Preset:
     """A named solver configuration: a CasADi nlpsol plugin and its default options, and the
-    preset that takes over from the same start where this one stops short (not converged or
-    failed; an infeasible end is a result, not a stop)."""
+    preset that takes over from the same start where this one stops short (not converged,
+    failed, or infeasible: an SQP's infeasibility is local, and often has no point)."""
 
     plugin: str
     options: dict[str, Any]

@@ -489,14 +489,14 @@ def test_a_whole_rate_minimum_warns_at_load_and_explains_the_failed_solve(tmp_pa
     the reason repeated where the solve ends infeasible. 0.99 is only demanding: no warning."""
     whole = oem_with(tmp_path, "    min_decoupling: {default: 0.8, rz: 1.0}\n")
     warned = [w for w in whole.warnings if w.startswith("optimization.constraints.min_decoupling")]
-    assert len(warned) == 1 and "within 0.1 % of it (rz 100 %)" in warned[0], whole.warnings
+    assert len(warned) == 1 and "within 0.001 % of it (rz 100 %)" in warned[0], whole.warnings
     almost = oem_with(tmp_path, "    min_decoupling: {default: 0.8, rz: 0.99999999}\n")
     assert any("(rz 99.999999 %)" in w for w in almost.warnings), almost.warnings
-    nearly = oem_with(tmp_path, "    min_decoupling: {default: 0.8, rz: 0.99}\n")
+    nearly = oem_with(tmp_path, "    min_decoupling: {default: 0.8, rz: 0.999}\n")  # can hold
     assert not [w for w in nearly.warnings if "min_decoupling" in w]
     solution = solve(prepare(whole))
     assert solution.status != "optimal"
-    assert "within 0.1 % of it (rz 100 %)" in solution.message
+    assert "within 0.001 % of it (rz 100 %)" in solution.message
 
 
 def test_with_weights_every_f1_is_the_weighted_one(tmp_path):

@@ -297,9 +297,9 @@ def test_the_multipliers_of_the_new_constraints_are_the_sensitivity_per_degree_a
     assert claimed == pytest.approx(central, rel=5e-3)
 
 
-def _case_limited(curb: dict, top: dict):
+def _case_limited(curb: dict, top: dict, more=None):
     """oem.yaml with `static_limits`, the curb and WOT-forward cases, the top-level limits
-    `top` and the curb case's own `curb`."""
+    `top` and the curb case's own `curb` (and `more` changes to the document)."""
     import yaml
     from builders import edited_oem
 
@@ -312,6 +312,8 @@ def _case_limited(curb: dict, top: dict):
         }
         document["limits"] = top
         document["optimization"]["constraints"]["static_limits"] = True
+        if more is not None:
+            more(document)
 
     return problem_from_document(
         yaml.safe_load(edited_oem(change)), str(ROOT / "problems" / "oem.yaml")
@@ -356,3 +358,36 @@ def test_an_unknown_mount_in_a_cases_limits_names_its_path():
     with pytest.raises(InputError) as raised:
         _case_limited({"deflection_mm": {"lft": [8, 8, 5]}}, {})
     assert "load_cases.curb.limits.deflection_mm.lft: unknown mount 'lft'" in str(raised.value)
+
+
+def test_robust_per_case_limits_of_one_kind_reach_a_checked_optimum():
+    """Deflection limits alone, each case its own mount (left in curb, rear in WOT: +-inf
+    rows in the other case), robust worst case against +-2 % stiffness: verified, and its
+    Monte Carlo ran with the first-order prediction (whose empty force block crashed it)."""
+    from mountopt.optimize import robust
+    from mountopt.problem import SearchSettings
+
+    def more(document):
+        document["load_cases"]["wot_first"]["limits"] = {"deflection_mm": {"rear": [20] * 3}}
+        document["tolerances"] = {"stiffness_percent": 2}
+        document["optimization"]["robust"] = {"method": "worst_case", "samples": 200}
+
+    problem = _case_limited({"deflection_mm": {"left": [8, 8, 8]}}, {}, more)
+    solution = robust.robust_search(problem, SearchSettings(screen=1, starts=1))
+    assert solution.status is Status.OPTIMAL, solution.message
+    rates = solution.robustness.robust
+    assert rates is not None and rates.predicted is not None
+
+
+def test_check_lists_the_mounts_some_case_limits():
+    """The top level limits right; both cases replace the deflection kind with left alone:
+    no case checks right, and check must not list it."""
+    from mountopt.output.modes import _limited_mounts
+
+    def more(document):
+        document["load_cases"]["wot_first"]["limits"] = {"deflection_mm": {"left": [20] * 3}}
+
+    problem = _case_limited(
+        {"deflection_mm": {"left": [8] * 3}}, {"deflection_mm": {"right": [10] * 3}}, more
+    )
+    assert _limited_mounts(problem) == ["left"]

@@ -34,7 +34,7 @@ from .base import (
 )
 
 DEFAULT = "default"
-NEARLY_WHOLE = 0.999  # a minimum rate from here on is met at an exactly symmetric layout alone
+NEARLY_WHOLE = 1 - 1e-5  # a minimum rate from here on is 100 % but for its last digits
 
 
 def fraction(value: Any) -> float:
@@ -106,10 +106,10 @@ class MinDecoupling(Criterion):
             return None
         listed = ", ".join(f"{d} {100 * value:.10g} %" for d, value in whole)
         return (
-            f"a rate of 100 % or within 0.1 % of it ({listed}) means a mode with (nearly) no "
-            "motion in any other direction, which only an exactly symmetric layout gives: the "
-            "NLP can meet it at such a design alone, so expect the solve to be infeasible; a "
-            "minimum such as 0.95 asks for a nearly pure mode"
+            f"a rate of 100 % or within 0.001 % of it ({listed}) means a mode with no motion "
+            "in any other direction, which only an exactly symmetric layout gives: the NLP can "
+            "meet it at such a design alone, so expect the solve to be infeasible; a minimum "
+            "such as 0.95 asks for a nearly pure mode"
         )
 
     def batch_check(self, batch, setup: Setup) -> BatchCheck:

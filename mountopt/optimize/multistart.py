@@ -375,14 +375,15 @@ def _perturbed(
 
 
 def _best(solutions: list[Solution]) -> int:
-    """The index of the best start: a verified optimum of the least objective, else, of the
-    best status, the design that violates the constraints least."""
+    """The index of the best start: a verified optimum of the least objective, else the
+    design that violates the constraints least (then the best status)."""
 
     def rank(k: int) -> tuple:
         solution = solutions[k]
-        violation = 0.0 if solution.status is Status.OPTIMAL else solution.max_violation
+        optimal = solution.status is Status.OPTIMAL
+        violation = 0.0 if optimal else solution.max_violation
         objective = np.inf if solution.objective is None else solution.objective
-        return solution.status.rank, violation, objective, k
+        return not optimal, violation, solution.status.rank, objective, k
 
     return min(range(len(solutions)), key=rank)
 

@@ -81,10 +81,11 @@ def linear_model(prepared: Prepared, x: np.ndarray) -> LinearModel:
     for criterion in transcription.criteria:
         bounds.update(criterion.numeric(prepared.setup).bounds)
     values, slopes, lower, upper = [], [], [], []
+    deviations = len(transcription.structure.robust)
     for name in layout.replaced:
         row = outputs[f"robust_{name}_value"]
         values.append(row)
-        slopes.append(derivatives[name].reshape(len(row), -1))
+        slopes.append(derivatives[name].reshape(len(row), deviations))  # rows may be 0
         low, high = bounds[name]
         lower.append(np.broadcast_to(low, row.shape))
         upper.append(np.broadcast_to(high, row.shape))

@@ -417,8 +417,9 @@ def _optimization_document(problem: Problem) -> dict | None:
 
 
 def _limited_mounts(problem: Problem) -> list[str]:
-    """The mounts with a limit, at the top level or in any load case."""
-    every = [problem.limits, *(problem.limits_of(c) for c in problem.load_cases)]
+    """The mounts with a limit in some load case (the top-level limits where no case replaces
+    them; with no load case, the top-level ones)."""
+    every = [problem.limits_of(c) for c in problem.load_cases] or [problem.limits]
     return [
         m.name
         for i, m in enumerate(problem.mounts)

@@ -53,9 +53,7 @@ def unit_slip_warnings(powertrain: Body, mounts: list[Mount], rods: list[Rod]) -
                 "mm), or the mass and inertia in other units than kg and kg m^2? Mounts that "
                 "close cannot hold its rotations"
             )
-    trace = sum(sum(_axial(m)) for m in on) + sum(
-        1 / (1 / r.stiffness[0] + 1 / r.stiffness[1]) for r in rods_on
-    )
+    trace = sum(sum(_axial(m)) for m in on) + sum(r.axial_stiffness for r in rods_on)
     if trace > 0:
         estimate = float(np.sqrt(trace / 3 / powertrain.mass) / (2 * np.pi))
         low, high = PLAUSIBLE_HZ
