@@ -207,6 +207,12 @@ def setting(path, value):
     return change
 
 
+def written(path, document: dict):
+    """`document` written to `path` as a YAML problem file (keys in their order)."""
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
+
+
 def edited_oem(change) -> str:
     """The text of problems/oem.yaml with `change` applied to its parsed values."""
     document = yaml.safe_load(OEM_PATH.read_text())

@@ -7,7 +7,7 @@ import math
 
 import pytest
 import yaml
-from builders import edited_oem
+from builders import edited_oem, written
 
 from mountopt.errors import InputError
 from mountopt.optimize import prepare
@@ -144,9 +144,7 @@ def _rods_only(tmp_path):
         ],
         "variants": {"6dof": {"free": {"engine": "all"}}},
     }
-    path = tmp_path / "rods.yaml"
-    path.write_text(yaml.safe_dump(document, sort_keys=False))
-    return path
+    return written(tmp_path / "rods.yaml", document)
 
 
 def test_a_powertrain_on_rods_alone_draws_its_layout_and_studies_say_what_they_lack(tmp_path):

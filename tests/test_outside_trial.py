@@ -13,6 +13,7 @@ from pathlib import Path
 import click
 import pytest
 import yaml
+from builders import written
 from conftest import OEM, ROOT, run_cli
 
 from mountopt import cli, solvers
@@ -51,9 +52,7 @@ def _without_reference(tmp_path: Path, free: list[str] | None = None) -> Path:
         document["optimization"]["variant"] = "partial"
         document["optimization"]["constraints"] = {"frequency_band_hz": [1, 40]}
         document["optimization"]["objective"] = {"decoupling": {"weight": 1.0}}
-    path = tmp_path / "plain.yaml"
-    path.write_text(yaml.safe_dump(document, sort_keys=False))
-    return path
+    return written(tmp_path / "plain.yaml", document)
 
 
 def test_no_reference_wording_without_reference_values(tmp_path):
