@@ -175,6 +175,12 @@ BAD_OPTIMIZATION = {
         "optimization.variables[0].upper: the upper bound 10 (x) is below the file's value "
         "1090.1 (the start: the bounds must hold it); bounds are absolute values, not offsets",
     ),
+    "default outside": (
+        "path: mounts.left.position,",
+        "path: mounts.left.loss_factor, lower: 0.1, upper: 0.2} #",
+        "optimization.variables[0].lower: the lower bound 0.1 is above 0, the default where "
+        "the file gives none (the start",
+    ),
     "nominal outside": (
         "lower: [28, 112, 109.2]",
         "lower: [41, 112, 109.2]",

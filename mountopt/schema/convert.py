@@ -538,10 +538,16 @@ def _snapped(value: float, lower: float, upper: float) -> float:
 
 
 def _start_outside(
-    where: tuple, spec, chosen: tuple, lower: tuple, initial: tuple, upper: tuple
+    where: tuple,
+    spec,
+    chosen: tuple,
+    bounds: tuple[tuple, tuple, tuple],
+    defaulted: bool = False,
 ) -> Problems:
     """The bound the start lies outside, by component: with no `initial`, the start is the
-    file's own value, which the bounds (absolute values, not offsets) must hold."""
+    file's own value (`defaulted`: the field's default, the file gives none), which the
+    bounds (absolute values, not offsets) must hold."""
+    lower, initial, upper = bounds
     errors: Problems = []
     given = spec.initial is not None
     for k, (lo, x, hi) in enumerate(zip(lower, initial, upper, strict=True)):
@@ -550,6 +556,8 @@ def _start_outside(
         side, bound = ("lower", lo) if x < lo else ("upper", hi)
         component = f" ({chosen[k]})" if chosen[k] is not None and len(chosen) > 1 else ""
         start = f"initial {x:g}" if given else f"the file's value {x:g}"
+        if defaulted and not given:
+            start = f"{x:g}, the default where the file gives none"
         relation = "above" if side == "lower" else "below"
         message = (
             f"the {side} bound {bound:g}{component} is {relation} {start} (the start: the "
@@ -667,7 +675,8 @@ def _design_variable(
     if any(lo > hi for lo, hi in zip(lower, upper, strict=True)):
         errors.append(((*where,), f"lower {_listed(lower)} exceeds upper {_listed(upper)}"))
     elif any(not lo <= x <= hi for lo, x, hi in zip(lower, initial, upper, strict=True)):
-        errors += _start_outside(where, spec, chosen, lower, initial, upper)
+        defaulted = field_name.split(".")[0] not in parsed.model_fields_set
+        errors += _start_outside(where, spec, chosen, (lower, initial, upper), defaulted)
     prefix = f"mounts.{mount_name}.{field_name}"
     parameters = tuple(prefix if c is None else f"{prefix}.{c}" for c in chosen)
     rotation = None
