@@ -147,7 +147,9 @@ def test_pareto_reports_its_body_response_in_mm_everywhere(oem, tmp_path):
 
     plots.save = keep
     try:
-        plots.pareto_chart("t", [1.0, 1.1], [0.0007, 0.0005], [True, True], 6, tmp_path / "p.png")
+        plots.pareto_chart(
+            "t", [1.0, 1.1], [0.0007, 0.0005], [True, True], "F1", tmp_path / "p.png"
+        )
     finally:
         plots.save = original
     assert "(mm)" in captured["ylabel"]

@@ -542,3 +542,17 @@ def test_an_infeasible_sqp_start_hands_over_to_ipopt_and_reports_its_least_viola
     assert search_lines(found.search)[0].startswith(
         "search: none of its 2 starts reached a verified local optimum"
     )
+
+
+def test_the_pareto_front_keeps_the_files_per_mode_weights(tmp_path):
+    """The front minimizes F1 as the file defines it: its points' F1 is sum w_j (1 - rate_j)
+    of their own re-analysed rates (it took 6 - sum of rates, dropping the weights)."""
+    from mountopt.optimize import pareto_front
+
+    problem = oem_with(tmp_path, decoupling=WEIGHTS)
+    front = pareto_front(problem, points=2)
+    for point in front.points:
+        rates = {m.direction: m.decoupling for m in point.optimal.modes}
+        weighted = sum((2.0 if d in ("rz", "z") else 1.0) * (1 - r) for d, r in rates.items())
+        assert point.optimal.decoupling == pytest.approx(weighted, rel=1e-12)
+        assert point.optimal.check("decoupling").label.startswith("F1 = sum of w_j")

@@ -245,7 +245,9 @@ def _pareto_settings(settings: Optimization) -> Optimization:
                 "needs an excitation for the body response"
             ]
         )
-    return settings.with_criterion(Decoupling(1.0)).with_criterion(
+    decoupling = settings.criterion(Decoupling)  # its per-mode weights kept: F1 as defined
+    decoupling = Decoupling(1.0) if decoupling is None else replace(decoupling, weight=1.0)
+    return settings.with_criterion(decoupling).with_criterion(
         replace(response, weight=0.0, bounded=True)
     )
 

@@ -647,7 +647,7 @@ def write_pareto(front: ParetoFront, problem: Problem, out: Path) -> list[Path]:
         [p.optimal.decoupling for p in front.points],
         [p.optimal.body_response_mm for p in front.points],
         [p.status is Status.OPTIMAL for p in front.points],
-        len(front.points[0].optimal.modes),
+        front.points[0].optimal.check(Decoupling.key).label,
         out / "pareto.png",
     )
     return [

@@ -198,7 +198,7 @@ def pareto_chart(
     f1: list[float],
     f2_mm: list[float],
     optimal: list[bool],
-    modes: int,
+    f1_label: str,
     path: str | Path,
 ) -> Path:
     """The F1-F2 trade-off: decoupling objective against body response (mm)."""
@@ -217,7 +217,7 @@ def pareto_chart(
         )
     for k, (x, y) in enumerate(zip(f1_values, f2_values, strict=True)):
         axes.annotate(str(k + 1), (x, y), textcoords="offset points", xytext=(5, 4), fontsize=7)
-    axes.set_xlabel(f"F1 = {modes} - sum of decoupling rates (-)")
+    axes.set_xlabel(f"{f1_label} (-)")
     axes.set_ylabel("F2: body CG displacement amplitude (mm)")
     axes.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3))
     axes.set_title(title, fontsize=10)
