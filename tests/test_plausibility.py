@@ -75,3 +75,27 @@ def test_an_attachment_in_series_enters_the_estimate(tmp_path):
     )
     estimate = np.sqrt(effective / 3 / problem.bodies[0].mass) / (2 * np.pi)
     assert f"about {estimate:.3g} Hz" in warning
+
+
+def test_a_mount_beyond_rubber_travel_with_no_limit_is_warned(tmp_path):
+    """hojjatkarami/NVH's engine under a 1500 N m crank torque: the engine turns some degrees
+    (no body-motion warning) while a mount deflects beyond 25 mm; with a limit on it, the
+    limit is what checks it, and the warning goes."""
+    from mountopt.analysis.static import analyse_static, large_deflections
+
+    text = SOURCE.read_text().replace(
+        "torque_amplitude: {torque: {body: engine, moment: 100, axis: crank}}",
+        "wot: {torque: {body: engine, moment: 1500, axis: crank}}",
+    )
+    path = tmp_path / "wot.yaml"
+    path.write_text(text)
+    problem = load_problem(path)
+    result = analyse_static(build_system(problem, "6dof"))
+    (case,) = result.cases
+    travel = max(float(np.abs(e.deflection).max()) for e in case.elements)
+    assert travel > 0.025
+    (warning,) = large_deflections(result)
+    assert f"deflects {1e3 * travel:.3g} mm" in warning and "no limit checks it" in warning
+    limited = path.with_name("limited.yaml")
+    limited.write_text(text + "limits:\n  deflection_mm: {default: [60, 60, 60]}\n")
+    assert not large_deflections(analyse_static(build_system(load_problem(limited), "6dof")))

@@ -111,21 +111,47 @@ LARGE_TRANSLATION_M = 0.1
 LARGE_ROTATION_RAD = np.radians(20.0)
 
 
+# A rubber element stays near linear over some 10-20 mm of travel; beyond this, where no limit
+# checks it, the linear deflection is no longer what the part does.
+LARGE_ELEMENT_DEFLECTION_M = 0.025
+
+
 def large_deflections(result: StaticResult) -> list[str]:
-    """A warning for each case that moves a body far beyond what a linear analysis covers."""
+    """A warning for each case that moves a body far beyond what a linear analysis covers,
+    else for an element without a limit that deflects beyond a rubber part's linear travel."""
     warnings = []
     for case in result.cases:
+        moving = []
         for body in case.bodies:
             moved = float(np.abs(body.translation).max())
             turned = float(np.abs(body.rotation).max())
             if moved > LARGE_TRANSLATION_M or turned > LARGE_ROTATION_RAD:
-                warnings.append(
+                moving.append(
                     f"load case '{case.name}': {body.name} moves {1e3 * moved:.4g} mm and turns "
                     f"{np.degrees(turned):.4g} deg, far beyond the small deflections a linear "
                     f"analysis covers ({1e3 * LARGE_TRANSLATION_M:g} mm, "
                     f"{np.degrees(LARGE_ROTATION_RAD):g} deg): check the stiffnesses and loads"
                 )
+        warnings += moving or _unlimited_travel(case)
     return warnings
+
+
+def _unlimited_travel(case: CaseResult) -> list[str]:
+    """The element without a limit that deflects most beyond a rubber part's linear travel."""
+    unlimited = [e for e in case.elements if e.margin is None]
+    if not unlimited:
+        return []
+    element = max(unlimited, key=lambda e: float(np.abs(e.deflection).max()))
+    axis = int(np.argmax(np.abs(element.deflection)))
+    travel = float(abs(element.deflection[axis]))
+    if travel <= LARGE_ELEMENT_DEFLECTION_M:
+        return []
+    return [
+        f"load case '{case.name}': mount '{element.name}' deflects {1e3 * travel:.3g} mm along "
+        f"{'uvw'[axis]}, beyond the 10-20 mm over which a rubber mount stays near linear, and "
+        "no limit checks it: give it `limits` (deflection_mm), or check its stiffness and the "
+        "loads"
+    ]
 
 
 def margin(values: np.ndarray, limit: Limit) -> float | None:
