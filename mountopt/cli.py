@@ -907,7 +907,7 @@ def static_command(
     static stiffness: each mount's `static_stiffness`, else its stiffness divided by
     `stiffness_ratio.dynamic_to_static`. Prints every free body's CG translation (mm) and
     rotation (deg), and each mount's deflection (mm) and force (N) along its u, v, w axes,
-    checked against the file's `limits` (or a load case's own `limits`, kind by kind).
+    checked against the file's `limits` (or a load case's own `limits`, mount by mount).
     """
     from .analysis.static import analyse_static, held_loads, large_deflections
     from .model import build_system

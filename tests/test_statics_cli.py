@@ -146,7 +146,7 @@ SCHEMA_ERRORS = {
     ),
     "static limits without limits": (
         lambda d: (d.pop("limits"), _constraint("static_limits", True)(d)),
-        "optimization.constraints.static_limits: needs `limits`",
+        "optimization.constraints.static_limits: needs a limit on some mount in some load case",
     ),
     "tra angle without crank axis": (
         lambda d: (_no_crank(d), _constraint("tra_angle_deg", 5)(d)),

@@ -320,10 +320,10 @@ def _case_limited(curb: dict, top: dict, more=None):
     )
 
 
-def test_a_load_cases_own_limits_replace_the_top_level_ones_kind_by_kind(oem):
-    """curb: its own deflection limits and the top-level force ones; wot_first: the top
-    level's alone (no deflection limit). A non-binding second case leaves the optimum of the
-    curb limit alone where it was (the same F1 as the one-case problem)."""
+def test_a_load_cases_own_limits_replace_the_top_level_ones_mount_by_mount(oem):
+    """curb: its own deflection limits on the engine mounts and the top-level force ones;
+    wot_first: the top level's alone (no deflection limit). A non-binding second case leaves
+    the optimum of the curb limit alone where it was (the same F1 as the one-case problem)."""
     engine = {m: [8, 8, 5] for m in ("left", "right", "rear")}
     problem = _case_limited({"deflection_mm": engine}, {"force_n": {"default": [1e5] * 3}})
     curb, wot = problem.load_cases
@@ -379,15 +379,19 @@ def test_robust_per_case_limits_of_one_kind_reach_a_checked_optimum():
     assert rates is not None and rates.predicted is not None
 
 
-def test_check_lists_the_mounts_some_case_limits():
-    """The top level limits right; both cases replace the deflection kind with left alone:
-    no case checks right, and check must not list it."""
+def test_a_case_keeps_the_top_level_limit_of_each_mount_it_does_not_name():
+    """The top level limits right and rear; curb names left and removes rear (null); WOT
+    gives a default: every mount it does not name takes that. check lists the mounts some
+    case limits."""
     from mountopt.output.modes import _limited_mounts
 
     def more(document):
-        document["load_cases"]["wot_first"]["limits"] = {"deflection_mm": {"left": [20] * 3}}
+        document["load_cases"]["wot_first"]["limits"] = {"deflection_mm": {"default": [20] * 3}}
 
-    problem = _case_limited(
-        {"deflection_mm": {"left": [8] * 3}}, {"deflection_mm": {"right": [10] * 3}}, more
-    )
-    assert _limited_mounts(problem) == ["left"]
+    top = {"deflection_mm": {"right": [10] * 3, "rear": [12] * 3}}
+    problem = _case_limited({"deflection_mm": {"left": [8] * 3, "rear": None}}, top, more)
+    curb, wot = (problem.limits_of(case).deflection for case in problem.load_cases)
+    mm = [(None if v is None else tuple(round(x / MM, 9) for x in v)) for v in curb[:3]]
+    assert mm == [(8.0,) * 3, (10.0,) * 3, None]  # left its own, right kept, rear removed
+    assert all(v == (20 * MM,) * 3 for v in wot)  # the case's default for every mount
+    assert _limited_mounts(problem) == [m.name for m in problem.mounts]  # wot limits all

@@ -8,7 +8,7 @@ stiffness (`static_stiffness`, or the dynamic stiffness / `stiffness_ratio`), F_
 gravity and point loads. Each response q_c is a variable held by its residual (see
 `statics`); the limits are two-sided bounds on linear expressions of it, in mm and kN. In the
 file: `optimization.constraints.static_limits: true`, with top-level `load_cases` and `limits`;
-a case's own `limits` replace the top-level ones for that case, kind by kind (an element
+a case's own `limits` replace the top-level ones for that case, mount by mount (an element
 limited in one case alone is unbounded, +-inf, in the others).
 """
 
@@ -117,7 +117,11 @@ class StaticLimits(Criterion):
         if not context.load_cases:
             errors.append(context.error((), "needs `load_cases`; the file defines none"))
         if not context.limits and not any(c.limits for c in context.load_cases):
-            errors.append(context.error((), "needs `limits`; the file sets none"))
+            message = (
+                "needs a limit on some mount in some load case (`limits`, or a case's own "
+                "`limits`); the file sets none"
+            )
+            errors.append(context.error((), message))
         if errors:
             raise InputError(errors)
         return cls()

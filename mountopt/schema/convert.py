@@ -276,21 +276,22 @@ def _resolved_limits(
     given: LimitsIn, names: list[str], where: tuple, inherited: Limits | None = None
 ) -> tuple[Limits, Problems]:
     """Per element in file order: its own limit, else `default`, else none (SI). With
-    `inherited` (a load case's), a kind the block does not give is the inherited one."""
+    `inherited` (a load case's), mount by mount: a mount the block names, or every mount where
+    it gives `default`, takes the block's value (`null`: none); the others keep theirs."""
     errors: Problems = []
     resolved = {}
     for key, kind, scale in _LIMIT_KINDS:
-        if inherited is not None and key not in given.model_fields_set:
-            resolved[kind] = getattr(inherited, kind)
-            continue
         entries = getattr(given, key)
         for name in entries:
             if name != DEFAULT_LIMIT and name not in names:
                 message = f"unknown mount '{name}' (known: {', '.join(names)}; or 'default')"
                 errors.append(((*where, key, name), message))
-        default = entries.get(DEFAULT_LIMIT)
-        chosen = [entries.get(name, default) for name in names]
-        resolved[kind] = tuple(None if c is None else tuple(v * scale for v in c) for c in chosen)
+        scaled = {n: None if v is None else tuple(x * scale for x in v) for n, v in entries.items()}
+        if inherited is None or DEFAULT_LIMIT in scaled:
+            others = (scaled.get(DEFAULT_LIMIT),) * len(names)
+        else:  # the mounts this case does not name keep the top-level limits
+            others = getattr(inherited, kind) or (None,) * len(names)
+        resolved[kind] = tuple(scaled.get(name, others[i]) for i, name in enumerate(names))
     return Limits(**resolved), errors
 
 
@@ -303,7 +304,7 @@ def _limits(parsed: ProblemIn, mounts: list[Mount]) -> tuple[Limits, Problems]:
 def _with_case_limits(
     parsed: ProblemIn, cases: tuple[LoadCase, ...], mounts: list[Mount], limits: Limits
 ) -> tuple[tuple[LoadCase, ...], Problems]:
-    """Each load case with its own `limits`, kind by kind over the top-level ones."""
+    """Each load case with its own `limits`, mount by mount over the top-level ones."""
     names = [m.name for m in mounts]
     chosen, errors = [], []
     for case in cases:

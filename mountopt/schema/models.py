@@ -375,7 +375,7 @@ class LoadCaseIn(StrictModel):
     gravity: Vector3 | None = None  # in g, on every free body at its CG
     torque: StaticTorqueIn | None = None
     loads: dict[Name, PointLoadIn] = Field(default_factory=dict)
-    limits: LimitsIn | None = None  # this case's own, kind by kind over the top-level ones
+    limits: LimitsIn | None = None  # this case's own, mount by mount over the top-level ones
 
 
 class StiffnessRatioIn(StrictModel):
