@@ -32,7 +32,12 @@ def test_static_json_is_the_documented_format_and_in_equilibrium(tmp_path):
         assert set(case["bodies"]["engine"]) == {"translation_mm", "rotation_deg"}
         assert [m["name"] for m in case["mounts"]] == ["left", "right", "rear"]
         for mount in case["mounts"]:
-            assert set(mount) == {"name", "deflection_mm", "force_n", "within_limits"}
+            assert set(mount) == {"name", "deflection_mm", "force_n", "within_limits", "margin"}
+            # oem's engine mounts: 10 mm and 2500 N on every axis
+            ratios = [abs(d) / 10 for d in mount["deflection_mm"]]
+            ratios += [abs(f) / 2500 for f in mount["force_n"]]
+            assert mount["margin"] == pytest.approx(1 - max(ratios), abs=1e-12)
+            assert mount["within_limits"] is (mount["margin"] >= -1e-9)
         # The oem mounts' axes are the vehicle's: the mounts carry the engine's weight, and
         # the force on the body is k_s * deflection (downward under the engine's weight).
         vertical = sum(m["force_n"][2] for m in case["mounts"])

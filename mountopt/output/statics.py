@@ -43,6 +43,7 @@ def case_document(case: CaseResult) -> dict:
                 "deflection_mm": _millimetres(e.deflection),
                 "force_n": [float(f) for f in e.force],
                 "within_limits": e.within_limits,
+                "margin": e.margin,
             }
             for e in case.elements
         ],
@@ -66,7 +67,8 @@ def format_static(result: StaticResult, problem: Problem) -> str:
     lines = [
         f"{result.problem}: static load cases, variant {result.variant}",
         "K_s q = F with the static stiffness (each mount's static_stiffness, else its stiffness"
-        f" / {ratio:g}); deflections and forces along each mount's u, v, w axes.",
+        f" / {ratio:g}); deflections and forces along each mount's u, v, w axes; margin: "
+        "1 - |value| / limit, the smallest over the mount's limits in that case.",
     ]
     for case in result.cases:
         summary = {None: "no limits", True: "within limits", False: "LIMITS EXCEEDED"}
@@ -87,6 +89,7 @@ def format_static(result: StaticResult, problem: Problem) -> str:
                 *(f"{v:.3f}" for v in _millimetres(e.deflection)),
                 *(f"{v:.1f}" for v in e.force),
                 _limit_cell(e.within_limits),
+                "-" if e.margin is None else f"{e.margin:.3f}",
             ]
             for e in case.elements
         ]
@@ -95,6 +98,7 @@ def format_static(result: StaticResult, problem: Problem) -> str:
             *(f"d{a} (mm)" for a in LOCAL_AXES),
             *(f"f{a} (N)" for a in LOCAL_AXES),
             "within limits",
+            "margin",
         ]
         lines += ["", text_table(header, mount_rows)]
     return "\n".join(lines) + "\n"
@@ -112,6 +116,7 @@ def static_rows(result: StaticResult) -> tuple[list[str], list[list]]:
         "ry_deg_or_fv_n",
         "rz_deg_or_fw_n",
         "within_limits",
+        "margin",
     ]
     rows = []
     for case in result.cases:
@@ -123,6 +128,7 @@ def static_rows(result: StaticResult) -> tuple[list[str], list[list]]:
                     b.name,
                     *_millimetres(b.translation),
                     *_degrees(b.rotation),
+                    "",
                     "",
                 ]
             )
@@ -136,6 +142,7 @@ def static_rows(result: StaticResult) -> tuple[list[str], list[list]]:
                     *_millimetres(e.deflection),
                     *(float(f) for f in e.force),
                     within,
+                    "" if e.margin is None else e.margin,
                 ]
             )
     return header, rows
