@@ -395,3 +395,20 @@ def test_a_case_keeps_the_top_level_limit_of_each_mount_it_does_not_name():
     assert mm == [(8.0,) * 3, (10.0,) * 3, None]  # left its own, right kept, rear removed
     assert all(v == (20 * MM,) * 3 for v in wot)  # the case's default for every mount
     assert _limited_mounts(problem) == [m.name for m in problem.mounts]  # wot limits all
+
+
+def test_check_verbose_shows_each_cases_limits(tmp_path):
+    """curb's own 8 mm on left, the top level's 10 mm on right kept, WOT the top level's."""
+    from mountopt.output.elements import resolved_lines
+
+    problem = _case_limited(
+        {"deflection_mm": {"left": [8] * 3}}, {"deflection_mm": {"right": [10] * 3}}
+    )
+    lines = resolved_lines(problem)
+    curb = lines.index("    limits in load case curb (its own):")
+    assert lines[curb + 1 : curb + 3] == [
+        "      left: deflection [8, 8, 8] mm (u, v, w)",
+        "      right: deflection [10, 10, 10] mm (u, v, w)",
+    ]
+    wot = lines.index("    limits in load case wot_first:")
+    assert lines[wot + 1 :] == ["      right: deflection [10, 10, 10] mm (u, v, w)"]

@@ -67,7 +67,36 @@ def resolved_lines(problem: Problem) -> list[str]:
         lines += _mount_lines(mount)
     for rod in problem.rods:
         lines += _rod_lines(rod)
+    lines += _limit_lines(problem)
     return lines
+
+
+def _limit_lines(problem: Problem) -> list[str]:
+    """The limits each load case is judged against, mount by mount (a case's own over the
+    top-level ones)."""
+    lines = []
+    for case in problem.load_cases:
+        limits = problem.limits_of(case)
+        rows = []
+        for i, mount in enumerate(problem.mounts):
+            deflection = limits.deflection[i] if limits.deflection else None
+            force = limits.force[i] if limits.force else None
+            if deflection is None and force is None:
+                continue
+            parts = []
+            if deflection is not None:
+                parts.append(f"deflection {_listed([to_mm(v) for v in deflection])} mm")
+            if force is not None:
+                parts.append(f"force {_listed(force)} N")
+            rows.append(f"      {mount.name}: {', '.join(parts)} (u, v, w)")
+        own = " (its own)" if case.limits is not None else ""
+        lines.append(f"    limits in load case {case.name}{own}:" + ("" if rows else " none"))
+        lines += rows
+    return lines
+
+
+def _listed(values) -> str:
+    return "[" + ", ".join(f"{v:g}" for v in values) + "]"
 
 
 def resolved_document(problem: Problem) -> dict:
@@ -93,4 +122,11 @@ def resolved_document(problem: Problem) -> dict:
             }
             for rod in problem.rods
         ],
+        "limits_by_case": {
+            case.name: {
+                "deflection_m": list(problem.limits_of(case).deflection),
+                "force_n": list(problem.limits_of(case).force),
+            }
+            for case in problem.load_cases
+        },
     }
