@@ -77,6 +77,17 @@ class Mount:
     def frequency_dependent(self) -> bool:
         return self.dynamic is not None or self.hydraulic is not None
 
+    @property
+    def series_stiffness(self) -> tuple[float, ...]:
+        """The stiffness along u, v, w with the attachment in series, `k ka / (k + ka)` (N/m;
+        the mount's own where it has none)."""
+        if self.attachment_stiffness is None:
+            return self.stiffness
+        return tuple(
+            k * a / (k + a) if k + a > 0 else 0.0
+            for k, a in zip(self.stiffness, self.attachment_stiffness, strict=True)
+        )
+
 
 @dataclass(frozen=True)
 class Rod:
@@ -252,6 +263,12 @@ class Limits:
 
     def __bool__(self) -> bool:
         return any(v is not None for v in (*self.deflection, *self.force))
+
+    def of(self, kind: str, element: int) -> Limit:
+        """The limit of one kind ("deflection" or "force") of an element, or None (a file
+        with no limits of that kind holds an empty tuple)."""
+        values = getattr(self, kind)
+        return values[element] if values else None
 
 
 @dataclass(frozen=True)

@@ -203,8 +203,10 @@ LARGEST_COUNT = 2**31 - 1  # CasADi and IPOPT keep iteration counts in a C int
 def _limit_problem(name: str, value: object) -> str | None:
     """What is wrong with a limit option's value, if anything: some plugins take a negative,
     infinite or huge count and stop at once (sqpmethod's max_iter: -3 runs no iteration)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        return None if not isinstance(value, bool) else f"{str(value).lower()}: a limit is a number"
+    if isinstance(value, bool):
+        return f"{str(value).lower()}: a limit is a number"
+    if not isinstance(value, int | float):
+        return None  # another type is the plugin's to refuse
     if not np.isfinite(value):
         return f"{value}: a limit must be a finite number"
     if value < 0:

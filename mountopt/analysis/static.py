@@ -199,8 +199,8 @@ def analyse_static(
             force = stiffness[i] * deflection
             limited = i < len(problem.mounts)
             worst = _worst(
-                margin(deflection, limits.deflection[i] if limits.deflection and limited else None),
-                margin(force, limits.force[i] if limits.force and limited else None),
+                margin(deflection, limits.of("deflection", i) if limited else None),
+                margin(force, limits.of("force", i) if limited else None),
             )
             elements.append(ElementLoad(element.name, deflection, force, worst))
         results.append(CaseResult(case.name, bodies, tuple(elements)))

@@ -74,8 +74,10 @@ def _carried(setup: Setup, limits: tuple[Limit, ...]) -> tuple[Limit, ...]:
 def _case_limits(setup: Setup, kind: str) -> list[tuple[Limit, ...]]:
     """Each load case's limits of one kind ("deflection" or "force"), one per mount."""
     problem = setup.problem
-    blank = (None,) * len(problem.mounts)
-    return [getattr(problem.limits_of(c), kind) or blank for c in problem.load_cases]
+    count = len(problem.mounts)
+    return [
+        tuple(problem.limits_of(c).of(kind, e) for e in range(count)) for c in problem.load_cases
+    ]
 
 
 def _union(by_case: list[tuple[Limit, ...]]) -> tuple[Limit, ...]:

@@ -37,9 +37,8 @@ def _mount_lines(mount: Mount) -> list[str]:
             "N m/rad"
         )
     if mount.attachment_stiffness is not None:
-        stiffness = [to_n_per_mm(k) for k in mount.stiffness]
         attachment = [to_n_per_mm(k) for k in mount.attachment_stiffness]
-        series = [k * a / (k + a) for k, a in zip(stiffness, attachment, strict=True)]
+        series = [to_n_per_mm(k) for k in mount.series_stiffness]
         lines.append(
             f"      attachment {_numbers(attachment)} N/mm in series: effective "
             f"{_numbers(series)} N/mm along u, v, w"
@@ -79,8 +78,7 @@ def _limit_lines(problem: Problem) -> list[str]:
         limits = problem.limits_of(case)
         rows = []
         for i, mount in enumerate(problem.mounts):
-            deflection = limits.deflection[i] if limits.deflection else None
-            force = limits.force[i] if limits.force else None
+            deflection, force = limits.of("deflection", i), limits.of("force", i)
             if deflection is None and force is None:
                 continue
             parts = []

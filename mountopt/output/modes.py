@@ -423,10 +423,7 @@ def _limited_mounts(problem: Problem) -> list[str]:
     return [
         m.name
         for i, m in enumerate(problem.mounts)
-        if any(
-            (limits.deflection and limits.deflection[i]) or (limits.force and limits.force[i])
-            for limits in every
-        )
+        if any(limits.of("deflection", i) or limits.of("force", i) for limits in every)
     ]
 
 

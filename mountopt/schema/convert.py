@@ -290,7 +290,7 @@ def _resolved_limits(
         if inherited is None or DEFAULT_LIMIT in scaled:
             others = (scaled.get(DEFAULT_LIMIT),) * len(names)
         else:  # the mounts this case does not name keep the top-level limits
-            others = getattr(inherited, kind) or (None,) * len(names)
+            others = tuple(inherited.of(kind, e) for e in range(len(names)))
         resolved[kind] = tuple(scaled.get(name, others[i]) for i, name in enumerate(names))
     return Limits(**resolved), errors
 

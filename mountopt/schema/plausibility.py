@@ -26,16 +26,6 @@ def _spread(positions: list[tuple[float, float, float]]) -> float:
     return float(np.max(np.linalg.norm(points[:, None] - points[None], axis=2)))
 
 
-def _axial(mount: Mount) -> tuple[float, ...]:
-    """A mount's stiffness along u, v, w with its attachment in series, where it has one."""
-    if mount.attachment_stiffness is None:
-        return mount.stiffness
-    return tuple(
-        k * a / (k + a) if k + a > 0 else 0.0
-        for k, a in zip(mount.stiffness, mount.attachment_stiffness, strict=True)
-    )
-
-
 def unit_slip_warnings(powertrain: Body, mounts: list[Mount], rods: list[Rod]) -> list[str]:
     on = [m for m in mounts if powertrain.name in m.connects]
     rods_on = [r for r in rods if powertrain.name in r.connects]
@@ -53,7 +43,7 @@ def unit_slip_warnings(powertrain: Body, mounts: list[Mount], rods: list[Rod]) -
                 "mm), or the mass and inertia in other units than kg and kg m^2? Mounts that "
                 "close cannot hold its rotations"
             )
-    trace = sum(sum(_axial(m)) for m in on) + sum(r.axial_stiffness for r in rods_on)
+    trace = sum(sum(m.series_stiffness) for m in on) + sum(r.axial_stiffness for r in rods_on)
     if trace > 0:
         estimate = float(np.sqrt(trace / 3 / powertrain.mass) / (2 * np.pi))
         low, high = PLAUSIBLE_HZ

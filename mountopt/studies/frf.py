@@ -134,9 +134,9 @@ def on_resonance(system: System, frequencies_hz: np.ndarray) -> list[str]:
     modal_damping = np.einsum("ij,ik,kj->j", shapes, matrices.damping, shapes)
     undamped = np.abs(modal_damping) <= RESONANCE_TOLERANCE * np.abs(modal.eigenvalues)
     warnings = []
-    for index, value in enumerate(natural):
-        near = np.abs(frequencies_hz - value) <= RESONANCE_TOLERANCE * value
-        hits = frequencies_hz[near] if undamped[index] else frequencies_hz[:0]
+    for index in np.flatnonzero(undamped):
+        value = natural[index]
+        hits = frequencies_hz[np.abs(frequencies_hz - value) <= RESONANCE_TOLERANCE * value]
         if len(hits):
             warnings.append(
                 f"variant '{system.variant.name}': {hits[0]:.6g} Hz lies on its undamped mode "
