@@ -203,3 +203,36 @@ def test_the_search_says_when_the_chosen_optimum_is_not_the_least_f1():
     assert "the chosen optimum's F1 is 0.640000" in weighted
     alone = " ".join(search_lines(_summary((0.31, 0.64), chosen_f1=0.31)))
     assert "chosen optimum" not in alone
+
+
+def _held_oem(variables):
+    import yaml
+    from builders import edited_oem, setting
+
+    from mountopt.schema.load import problem_from_document
+
+    text = edited_oem(setting(("optimization", "variables"), variables))
+    return problem_from_document(yaml.safe_load(text))
+
+
+def test_a_search_with_every_variable_held_runs_one_start_and_says_why():
+    from mountopt.output.optimization import search_lines
+
+    held = {"path": "mounts.rear.stiffness.w", "lower": 168, "upper": 168}
+    problem = _held_oem([held])
+    assert any("every design variable's lower bound equals" in w for w in problem.warnings)
+    summary = explore(problem).solution.search
+    assert summary.starts == 1 and summary.screened == 0 and summary.stop is Stop.HELD
+    (line,) = search_lines(summary)
+    assert "every design variable is held" in line and "elsewhere" not in line
+
+
+def test_one_held_variable_among_free_ones_is_named_and_the_search_goes_on():
+    held = {"path": "mounts.rear.stiffness.w", "lower": 168, "upper": 168}
+    free = {"path": "mounts.left.stiffness", "lower": [28, 112, 109.2], "upper": [52, 208, 202.8]}
+    problem = _held_oem([free, held])
+    (warning,) = [w for w in problem.warnings if "optimization.variables" in w]
+    assert warning.startswith("optimization.variables[1]: lower equals upper ([168])")
+    settings = replace(problem.optimization.search, screen=64, starts=2, hits=0)
+    summary = explore(problem, settings).solution.search
+    assert summary.starts == 2 and summary.stop is Stop.STARTS

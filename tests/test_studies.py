@@ -194,3 +194,18 @@ def test_a_grid_point_on_an_undamped_natural_frequency_is_warned(loss_factor, of
     if warned:
         (warning,) = study.warnings
         assert f"{natural:.6g} Hz lies on its undamped mode 2" in warning
+
+
+def test_a_repeated_mode_with_an_undamped_combination_is_found_whatever_its_basis():
+    """Two DOFs of equal frequency (M = K = I), damped along the first alone: the second DOF
+    moves undamped. The eigensolver may return any basis of the pair; turned by 45 deg, each
+    shape's own phi' D phi is 0.5, yet a combination of them strains no damper."""
+    from mountopt.studies.frf import undamped_modes
+
+    damping = np.diag([1.0, 0.0])
+    turned = np.array([[1.0, -1.0], [1.0, 1.0]]) / np.sqrt(2.0)
+    assert np.allclose(np.diag(turned.T @ damping @ turned), 0.5)
+    assert undamped_modes(np.array([1.0, 1.0]), turned, damping) == [(0, 1)]
+    assert undamped_modes(np.array([1.0, 1.0]), turned, np.eye(2)) == []
+    # apart in frequency, each mode stands alone: the second (along the undamped DOF) is found
+    assert undamped_modes(np.array([1.0, 4.0]), np.eye(2), damping) == [(1,)]

@@ -60,6 +60,7 @@ class Stop(StrEnum):
     STARTS = "starts"  # the start budget ran out
     CANDIDATES = "candidates"  # no screened design left, nor a verified optimum to refine
     TIME = "time"  # the safety cap on the search's time
+    HELD = "held"  # every design variable held (lower = upper): one design, one start
 
     def describe(self, settings: SearchSettings) -> str:
         return {
@@ -68,6 +69,7 @@ class Stop(StrEnum):
             Stop.CANDIDATES: "no screened design was left, nor an optimum to refine",
             Stop.TIME: f"the safety cap of {settings.time_s:g} s was reached (a rerun may "
             "stop elsewhere)",
+            Stop.HELD: "every design variable is held (lower = upper): there is one design",
         }[self]
 
 
@@ -412,6 +414,9 @@ def explore(
         problem, solver, bound_response=bound_response, transcription=transcription
     )
     settings = settings or base.settings.search
+    held = not np.any(base.space.span > 0)
+    if held:  # no box to sample: every start would be the same design
+        settings = local_settings(settings)
     initial = base.space.normalized(base.space.initial)
     screening = screen(base, settings.screen, settings.seed, executor) if settings.screen else None
     screen_s = time.perf_counter() - begin
@@ -466,6 +471,8 @@ def explore(
             stop = Stop.TIME
             break
     best = _best(solutions)
+    if held:
+        stop = Stop.HELD
     summary = SearchSummary(
         settings=settings,
         screened=0 if screening is None else len(screening),

@@ -18,7 +18,7 @@ from ..analysis.dynamic_modes import StiffnessAt
 from ..criteria import BodyResponse, Decoupling, Section
 from ..design import design_space
 from ..model import build_system
-from ..optimize import DesignReport, ParetoFront, SearchSummary, Solution
+from ..optimize import DesignReport, ParetoFront, SearchSummary, Solution, Stop
 from ..problem import Problem, Reference
 from ..schema import write_design_values
 from ..solvers import Status
@@ -48,6 +48,11 @@ def status_line(solution: Solution) -> str:
 
 def search_lines(search: SearchSummary | None) -> list[str]:
     """What the search did and found, in words: never more than the best of its starts."""
+    if search is not None and search.stop is Stop.HELD:
+        return [
+            "search: none: every design variable is held (lower = upper), so there is one "
+            "design, the file's; the solve checks it"
+        ]
     if search is None or (search.starts == 1 and not search.screened):
         return ["search: none: one local solve from the file's initial design"]
     n = search.starts

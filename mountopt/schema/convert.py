@@ -868,6 +868,7 @@ def _infeasibility_warnings(
         for c in optimization.criteria
         if (hint := c.caution(optimization, modes))
     ]
+    warnings += _held_variable_warnings(optimization.variables)
     objective = [c for c in optimization.criteria if c.section is Section.OBJECTIVE]
     if not any(c.weighs(modes) for c in objective):
         warnings.append(
@@ -875,6 +876,27 @@ def _infeasibility_warnings(
             "returns a design that meets the constraints, not the best of any kind"
         )
     return warnings
+
+
+def _held_variable_warnings(variables: tuple[DesignVariable, ...]) -> list[str]:
+    """Design variables whose bounds leave them no room: legal (a way to hold a value while
+    its siblings move), but where all are held there is nothing to optimize."""
+    held = [
+        (index, v)
+        for index, v in enumerate(variables)
+        if all(lo == hi for lo, hi in zip(v.lower, v.upper, strict=True))
+    ]
+    if variables and len(held) == len(variables):
+        return [
+            "optimization.variables: every design variable's lower bound equals its upper "
+            "bound, so nothing can move: a solve checks the one design there, and a search "
+            "runs one start"
+        ]
+    return [
+        f"optimization.variables[{index}]: lower equals upper "
+        f"({_listed([lo * v.to_file for lo in v.lower])}), so {v.path} is held at that value"
+        for index, v in held
+    ]
 
 
 def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | None) -> Problem:

@@ -123,28 +123,52 @@ def on_resonance(system: System, frequencies_hz: np.ndarray) -> list[str]:
     undamped natural frequencies (within 1e-6): the response computed there is numerically
     singular, its size set by rounding. A mode is undamped where its effective loss factor
     phi' D phi / omega^2 is below 1e-6: a mode that strains no damped element stays so in a
-    damped system. (An element with frequency-dependent stiffness moves the natural
-    frequencies with the point: not checked.)"""
+    damped system. Modes of one repeated frequency are judged together: their shapes are any
+    basis of one eigenspace, so it is undamped where some combination is (the least
+    eigenvalue of Phi' D Phi there). (An element with frequency-dependent stiffness moves the
+    natural frequencies with the point: not checked.)"""
     if system.frequency_dependent:
         return []
-    matrices = system.matrices()
     modal = analyse(system)
     natural = modal.frequencies_hz
-    shapes = modal.shapes  # mass-normalized: phi' K phi = omega^2
-    modal_damping = np.einsum("ij,ik,kj->j", shapes, matrices.damping, shapes)
-    undamped = np.abs(modal_damping) <= RESONANCE_TOLERANCE * np.abs(modal.eigenvalues)
     warnings = []
-    for index in np.flatnonzero(undamped):
-        value = natural[index]
+    for cluster in undamped_modes(modal.eigenvalues, modal.shapes, system.matrices().damping):
+        value = natural[cluster[0]]
         hits = frequencies_hz[np.abs(frequencies_hz - value) <= RESONANCE_TOLERANCE * value]
         if len(hits):
+            which = " and ".join(str(index + 1) for index in cluster)
             warnings.append(
-                f"variant '{system.variant.name}': {hits[0]:.6g} Hz lies on its undamped mode "
-                f"{index + 1} ({value:.6g} Hz, within {RESONANCE_TOLERANCE:g} relative), where "
-                "the response is numerically singular: the numbers computed there are rounding "
-                "alone, read them as 'unbounded'"
+                f"variant '{system.variant.name}': {hits[0]:.6g} Hz lies on its undamped "
+                f"mode{'s' if len(cluster) > 1 else ''} {which} ({value:.6g} Hz, within "
+                f"{RESONANCE_TOLERANCE:g} relative), where the response is numerically "
+                "singular: the numbers computed there are rounding alone, read them as "
+                "'unbounded'"
             )
     return warnings
+
+
+def undamped_modes(
+    eigenvalues: np.ndarray, shapes: np.ndarray, damping: np.ndarray
+) -> list[tuple[int, ...]]:
+    """The modes (ascending eigenvalues, mass-normalized shapes) that some combination of
+    leaves undamped, grouped by repeated frequency: each group's least eigenvalue of
+    Phi' D Phi is at most 1e-6 omega^2."""
+    groups: list[list[int]] = []
+    for index, value in enumerate(eigenvalues):
+        frequency, last = np.sqrt(max(value, 0.0)), groups[-1][-1] if groups else None
+        if last is not None and frequency - np.sqrt(max(eigenvalues[last], 0.0)) <= (
+            RESONANCE_TOLERANCE * frequency
+        ):
+            groups[-1].append(index)
+        else:
+            groups.append([index])
+    undamped = []
+    for group in groups:
+        basis = shapes[:, group]
+        least = np.linalg.eigvalsh(basis.T @ damping @ basis)[0]
+        if least <= RESONANCE_TOLERANCE * abs(eigenvalues[group[0]]):
+            undamped.append(tuple(group))
+    return undamped
 
 
 def _damped(problem: Problem, loss_factor: float | None) -> tuple[Problem, str]:
