@@ -488,6 +488,25 @@ class System:
         second body is `(real + i imag) (first - second) q`."""
         return dynamic_functions(self.problem, self.topology)[1]
 
+    @cached_property
+    def dynamic_stiffness_jacobian(self) -> ca.Function:
+        """(p, f) -> (dK'/dp, dK'/df): the exact (CasADi) derivatives of vec(K'(f)) by every
+        parameter (n^2 x P) and by the frequency in Hz (n^2 x 1)."""
+        p, frequency = ca.SX.sym("p", len(self.parameters)), ca.SX.sym("f")
+        storage = ca.vec(self.dynamic_function(p, frequency)[0])
+        derivatives = [ca.jacobian(storage, p), ca.jacobian(storage, frequency)]
+        return ca.Function("dK_dp_df", [p, frequency], derivatives)
+
+    def dynamic_stiffness_derivatives(
+        self, indices: list[int], frequency_hz: float, p: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """dK'/dp_i at `frequency_hz` for the chosen parameters, a (len(indices), n, n) stack,
+        and dK'/df there (n x n, per Hz)."""
+        by_parameter, by_frequency = self.dynamic_stiffness_jacobian(self._values(p), frequency_hz)
+        n = self.size
+        stack = np.array(by_parameter.full())[:, indices].T.reshape(len(indices), n, n)
+        return stack.transpose(0, 2, 1), np.array(by_frequency.full()).reshape(n, n).T
+
     def stiffness_at(
         self, frequencies_hz, p: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:

@@ -455,3 +455,70 @@ def test_two_modes_on_one_fixed_point_are_not_both_called_converged():
     ]
     assert pairs, "the trial's case: two modes on one eigenpair"
     assert all(j in result.stiffness.unconverged for _, j in pairs)
+
+
+def _central_elasticities(problem, parameters, step=1e-6):
+    """(k / f) df / dk and k dE / dk of the powertrain's tracked modes by central differences
+    of the whole modal analysis (the fixed points found anew at each side)."""
+    from mountopt.analysis.modal import body_modes
+    from mountopt.studies.sweep import tracked_system
+
+    system = tracked_system(problem, None)
+    nominal = system.parameters.nominal
+
+    def tracked(p):
+        modes = body_modes(analyse(system, p), problem.powertrain)
+        return {m.direction: (m.frequency_hz, m.decoupling) for m in modes}
+
+    centre = tracked(nominal)
+    frequency, rate = {}, {}
+    for name in parameters:
+        k = system.parameters.index(name)
+        h = step * nominal[k]
+        up, down = nominal.copy(), nominal.copy()
+        up[k], down[k] = nominal[k] + h, nominal[k] - h
+        above, below = tracked(up), tracked(down)
+        for direction, (f, _) in centre.items():
+            df = (above[direction][0] - below[direction][0]) / (2 * h)
+            de = (above[direction][1] - below[direction][1]) / (2 * h)
+            frequency[direction, name] = df * nominal[k] / f
+            rate[direction, name] = de * nominal[k]
+    return frequency, rate
+
+
+@pytest.mark.parametrize(
+    "source", ["hydraulic", "table at each mode's frequency", "table at modal_frequency_hz"]
+)
+def test_the_local_sensitivity_of_frequency_dependent_mounts_is_that_of_the_fixed_points(
+    source,
+):
+    """Each mode is an eigenpair of K'(f_j) at its own frequency, so its derivative takes the
+    change of K'(f_j) with f_j too: d lambda = phi' K_p phi / (1 - phi' K_f phi / (8 pi^2 f)).
+    Against central differences of the fixed points themselves. (Without that factor the
+    hydraulic mount's frequency elasticities are off by 3.5e-2, its rates' by 0.15.)"""
+    from mountopt.studies.sensitivity import local_sensitivity
+
+    if source == "hydraulic":
+        problem = load_problem(ROOT / "problems" / "nvhteam_140kg_hydromount.yaml")
+    else:
+        document = yaml.safe_load(TABLE_PROBLEM)
+        if source == "table at modal_frequency_hz":
+            document["modal_frequency_hz"] = 12.0
+        problem = problem_from_document(document)
+    result = local_sensitivity(problem)
+    frequency, rate = _central_elasticities(problem, result.parameters)
+    for j, direction in enumerate(result.directions):
+        for i, name in enumerate(result.parameters):
+            assert result.frequency_elasticity[j, i] == pytest.approx(
+                frequency[direction, name], abs=1e-7
+            ), (direction, name)
+            expected = result.decoupling_derivative[j, i] * result.values[i]
+            assert expected == pytest.approx(rate[direction, name], abs=1e-6), (direction, name)
+
+
+def test_the_sobol_study_of_a_frequency_dependent_mount_says_what_takes_it():
+    from mountopt.studies.sensitivity import sobol_sensitivity
+
+    problem = load_problem(ROOT / "problems" / "nvhteam_140kg_hydromount.yaml")
+    with pytest.raises(InputError, match=r"m1 depends on frequency \(the local study"):
+        sobol_sensitivity(problem, samples=8)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.dynamic_modes import StiffnessAt
 from ..problem import DIRECTIONS, Problem
 from ..studies.frf import FrfStudy, frf_rows
 from ..studies.sensitivity import LocalSensitivity, SobolResult, local_rows, sobol_rows
@@ -74,6 +75,7 @@ def local_sensitivity_document(result) -> dict:
         "decoupling_derivative_si": result.decoupling_derivative.tolist(),
         "frequency_elasticity": [_array(r) for r in result.frequency_elasticity],
         "decoupling_elasticity": [_array(r) for r in result.decoupling_elasticity],
+        "stiffness": result.stiffness.to_json(),
     }
 
 
@@ -90,6 +92,13 @@ def format_local_sensitivity(result) -> str:
         "(k / y) dy / dk at the nominal design",
         "",
     ]
+    if result.stiffness.method is not StiffnessAt.CONSTANT:
+        lines[1:1] = [
+            f"{result.stiffness.describe()}; the derivatives are those of each mode there, "
+            "its stiffness K'(f_j) moving with it"
+            if result.stiffness.method is StiffnessAt.OWN_FREQUENCY
+            else f"{result.stiffness.describe()}; the derivatives are taken there"
+        ]
     rows = [
         [
             f"mode {d}",

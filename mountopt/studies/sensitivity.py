@@ -12,11 +12,12 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .. import limits
+from ..analysis.dynamic_modes import StiffnessAt, StiffnessEvaluation
 from ..analysis.modal import analyse, batch_analysis, batch_body_modes, body_modes
 from ..design import design_space
 from ..errors import InputError
@@ -40,6 +41,7 @@ class LocalSensitivity:
     decoupling: np.ndarray
     frequency_derivative: np.ndarray  # (modes, parameters), Hz per SI unit
     decoupling_derivative: np.ndarray  # (modes, parameters), per SI unit
+    stiffness: StiffnessEvaluation = field(default_factory=StiffnessEvaluation)  # where K' was
 
     def is_stiffness(self) -> np.ndarray:
         return np.array([".stiffness." in name for name in self.parameters], dtype=bool)
@@ -87,24 +89,66 @@ def eigen_derivatives(
     return d_lambda, d_energy
 
 
-def constant_stiffness(system: System, study: str) -> None:
-    """These studies differentiate and batch the constant K; frequency-dependent elements
-    would need the fixed point's total derivative, which they do not take."""
+def constant_stiffness(system: System) -> None:
+    """The Sobol study batches the constant K; frequency-dependent elements would need a
+    fixed-point iteration per sample, which it does not run."""
     dependent = [m.name for m in system.problem.mounts if m.frequency_dependent]
     if dependent:
+        names = ", ".join(dependent)
+        verb = "depends" if len(dependent) == 1 else "depend"
         raise InputError(
             [
-                f"method: the {study} study supports constant stiffness only; "
-                f"{', '.join(dependent)} depend(s) on frequency (`sweep` and `solve` handle them)"
+                f"method: the Sobol study supports constant stiffness only, and {names} {verb} "
+                "on frequency (the local study, `sweep` and `solve` take them)"
             ]
         )
+
+
+def _fixed_point_derivatives(
+    system: System, result, indices: list[int], modes: list[int], rows: list[int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """d(lambda_j) and d(E[row_j, j]) where the stiffness depends on frequency. Each mode is an
+    eigenpair of K'(f_j): at its own frequency (a fixed point, lambda_j = (2 pi f_j)^2), whose
+    total derivative takes K'(f_j)'s own change, `dlambda = phi' K_p phi / (1 - phi' K_f phi /
+    (8 pi^2 f_j))` with K_f = dK'/df, and the shape's with the total dK = K_p + K_f df; at the
+    file's `modal_frequency_hz`, K'(X) for every mode, as a constant K."""
+    evaluation = result.stiffness
+    if not evaluation.converged:
+        unconverged = {int(k) for k in evaluation.unconverged}
+        listed = ", ".join(str(j + 1) for j in modes if j in unconverged)
+        if listed:
+            raise InputError(
+                [
+                    f"modes: the fixed point f = f(K'(f)) of mode(s) {listed} did not converge, "
+                    "so the local sensitivity has no derivative to give there"
+                ]
+            )
+    own = evaluation.method is StiffnessAt.OWN_FREQUENCY
+    mass = system.matrices().mass
+    inverse = np.linalg.inv(np.linalg.cholesky(mass))
+    d_lambda = np.empty((len(modes), len(indices)))
+    d_energy = np.empty_like(d_lambda)
+    for a, (j, row) in enumerate(zip(modes, rows, strict=True)):
+        frequency = result.frequencies_hz[j] if own else evaluation.frequency_hz
+        storage = system.stiffness_at([frequency])[0][0]
+        eigenvalues, vectors = np.linalg.eigh(inverse @ storage @ inverse.T)
+        shapes = inverse.T @ vectors
+        column = int(np.argmax((shapes.T @ mass @ result.shapes[:, j]) ** 2))  # mode j there
+        by_parameter, by_frequency = system.dynamic_stiffness_derivatives(indices, frequency)
+        if own:
+            phi, scale = shapes[:, column], 2 * TWO_PI**2 * result.frequencies_hz[j]
+            partial = np.einsum("k,pkl,l->p", phi, by_parameter, phi)
+            d_frequency = partial / (scale - phi @ by_frequency @ phi)  # Hz per unit
+            by_parameter = by_parameter + d_frequency[:, None, None] * by_frequency
+        lam, energy = eigen_derivatives(mass, eigenvalues, shapes, by_parameter, [column], [row])
+        d_lambda[a], d_energy[a] = lam[0], energy[0]
+    return d_lambda, d_energy
 
 
 def local_sensitivity(
     problem: Problem, variant: str | None = None, include_positions: bool = False
 ) -> LocalSensitivity:
     system = tracked_system(problem, variant)
-    constant_stiffness(system, "local")
     require_modes_held(system, "the local sensitivity")  # a zero mode has no (k / f) df / dk
     names = _parameter_names(problem, include_positions)
     if not names:
@@ -117,14 +161,18 @@ def local_sensitivity(
     tracked = body_modes(result, problem.powertrain)
     modes = [t.mode_index for t in tracked]
     rows = [system.dof_index(problem.powertrain, t.direction) for t in tracked]
-    d_lambda, d_energy = eigen_derivatives(
-        system.matrices().mass,
-        result.eigenvalues,
-        result.shapes,
-        system.stiffness_derivatives(indices),
-        modes,
-        rows,
-    )
+    mass = system.matrices().mass
+    if system.frequency_dependent:
+        d_lambda, d_energy = _fixed_point_derivatives(system, result, indices, modes, rows)
+    else:
+        d_lambda, d_energy = eigen_derivatives(
+            mass,
+            result.eigenvalues,
+            result.shapes,
+            system.stiffness_derivatives(indices),
+            modes,
+            rows,
+        )
     frequencies = np.array([t.frequency_hz for t in tracked])
     return LocalSensitivity(
         problem=problem.name,
@@ -136,6 +184,7 @@ def local_sensitivity(
         decoupling=np.array([t.decoupling for t in tracked]),
         frequency_derivative=d_lambda / (2 * TWO_PI**2 * frequencies[:, None]),
         decoupling_derivative=d_energy,
+        stiffness=result.stiffness,
     )
 
 
@@ -250,7 +299,7 @@ def sobol_sensitivity(
              "in for them (a torque rod's stiffness is not a parameter)"]
         )  # fmt: skip
     system = tracked_system(problem, variant)
-    constant_stiffness(system, "Sobol")
+    constant_stiffness(system)
     space = design_space(variables, system.parameters)
     definition = {
         "num_vars": space.size,
