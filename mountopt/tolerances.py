@@ -36,7 +36,8 @@ def frequency_dependence(mounts: tuple[Mount, ...] | list[Mount]) -> str | None:
     dependent = [m.name for m in mounts if m.frequency_dependent]
     if not dependent:
         return None
-    return f"supports constant stiffness only; {', '.join(dependent)} depend(s) on frequency"
+    verb = "depends" if len(dependent) == 1 else "depend"
+    return f"supports constant stiffness only; {', '.join(dependent)} {verb} on frequency"
 
 
 UNIFORM_SIGMA = 1 / np.sqrt(3)  # of u uniform on [-1, 1] (GUM type B, rectangular)
