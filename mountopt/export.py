@@ -224,9 +224,13 @@ def pyomo_model(nlp: Nlp):
 
 
 def _relation(nlp: Nlp, body: Any, i: int):
+    import pyomo.environ as pyo
+
     lower, upper = _bound(nlp.lbg[i]), _bound(nlp.ubg[i])
     if lower is None and upper is None:
-        raise ValueError(f"constraint {nlp.constraint_names[i]} has no finite bound")
+        # A row bounded on neither side constrains nothing (static_limits gives one where a
+        # load case leaves a mount unlimited that another limits); Pyomo has no such row.
+        return pyo.Constraint.Skip
     if lower is not None and lower == upper:
         return body == lower
     return (lower, body, upper)
@@ -263,11 +267,12 @@ def nl_files(nlp: Nlp) -> NlFiles:
     )
     columns = tuple(v.index() for v in info.variables)
     rows = tuple(c.index() for c in info.constraints)
-    n_x, n_g = nlp.size
-    if sorted(columns) != list(range(n_x)) or sorted(rows) != list(range(n_g)):
+    n_x = nlp.size[0]
+    bounded = sorted(model.g.keys())
+    if sorted(columns) != list(range(n_x)) or sorted(rows) != bounded:
         raise RuntimeError(
             f"Pyomo's NL writer wrote {len(columns)} of {n_x} variables and {len(rows)} of "
-            f"{n_g} constraints"
+            f"{len(bounded)} constraints"
         )
     return NlFiles(stream.getvalue(), columns, rows)
 
@@ -277,8 +282,8 @@ def _lines(names: Sequence[str]) -> str:
 
 
 def write_nl(nlp: Nlp, settings: SolverSettings, folder: Path, stem: str) -> list[Path]:
-    """`<stem>.nl`, `<stem>.col` (variable names) and `<stem>.row` (constraint names, then the
-    objective's), in the order of the `.nl` file."""
+    """`<stem>.nl`, `<stem>.col` (variable names) and `<stem>.row` (the names of the constraints
+    bounded on some side, then the objective's), in the order of the `.nl` file."""
     files = nl_files(nlp)
     columns = [nlp.variable_names[k] for k in files.columns]
     rows = [nlp.constraint_names[i] for i in files.rows] + [OBJECTIVE_NAME]

@@ -1,0 +1,55 @@
+"""The fifth hostile-input hunt: per-case limits, export, frequency-dependent mounts and the
+CLI's flags, as a user meets them. Each test failed before its fix."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+from builders import OEM_PATH, solve_nl, written
+from conftest import run_cli
+
+from mountopt import export, optimize, schema
+
+
+def _oem(tmp_path, change, name="p.yaml"):
+    document = yaml.safe_load(OEM_PATH.read_text())
+    change(document)
+    return written(tmp_path / name, document)
+
+
+def _case_limit_only(document):
+    """static_limits with one load case's own force limit on one mount, none at the top level:
+    the NLP's rows of that mount in the other cases are bounded on neither side."""
+    document["limits"] = None
+    document["load_cases"]["curb"]["limits"] = {"force_n": {"left": [600, 600, 600]}}
+    document["optimization"]["constraints"]["static_limits"] = True
+
+
+def test_nl_export_leaves_out_the_rows_a_case_does_not_limit(tmp_path):
+    """The .nl export raised ValueError (a traceback, exit 1) on a row with no finite bound;
+    the rows that constrain nothing are left out, and the .nl solves to `solve`'s optimum
+    (where the curb case's force limit is active)."""
+    problem = schema.load_problem(_oem(tmp_path, _case_limit_only))
+    prepared = optimize.prepare(problem, transcription="full")
+    solution = optimize.solve(prepared)
+    assert solution.status == "optimal", solution.message
+    nlp = export.prepared_nlp(prepared)
+    free = [
+        n
+        for n, lo, up in zip(nlp.constraint_names, nlp.lbg, nlp.ubg, strict=True)
+        if lo == -float("inf") and up == float("inf")
+    ]
+    assert "force_kn[wot_first][left.u]" in free
+    export.export_problem(problem, ("nl",), tmp_path, "p")
+    rows = (tmp_path / "p.row").read_text().splitlines()[:-1]
+    assert sorted(rows) == sorted(set(nlp.constraint_names) - set(free))
+    objective, success = solve_nl(tmp_path / "p.nl")
+    assert success
+    assert objective == pytest.approx(solution.objective, rel=1e-6)
+
+
+def test_export_cli_with_a_case_limit_only_exits_0(tmp_path):
+    path = _oem(tmp_path, _case_limit_only)
+    result = run_cli("export", path, "--format", "nl", "--out", tmp_path / "out")
+    assert result.returncode == 0, result.stderr
+    assert "Traceback" not in result.stderr
