@@ -612,7 +612,10 @@ def _wrote(paths: list[Path]) -> str:
 
 
 def _names(value: str | None) -> list[str] | None:
-    return None if value is None else [v.strip() for v in value.split(",") if v.strip()]
+    """The names of a comma-separated option, each once, in the given order."""
+    if value is None:
+        return None
+    return list(dict.fromkeys(v.strip() for v in value.split(",") if v.strip()))
 
 
 def _numbers(option: str, value: str) -> list[float]:

@@ -53,3 +53,27 @@ def test_export_cli_with_a_case_limit_only_exits_0(tmp_path):
     result = run_cli("export", path, "--format", "nl", "--out", tmp_path / "out")
     assert result.returncode == 0, result.stderr
     assert "Traceback" not in result.stderr
+
+
+@pytest.fixture(scope="module")
+def oem():
+    return schema.load_problem(OEM_PATH)
+
+
+def test_sweep_takes_each_factor_once_in_order(oem):
+    """Factors given out of order were swept and drawn in that order (the figure's line went
+    back and forth), and a repeated mount, axis or factor repeated its rows."""
+    from mountopt.studies import sweep
+
+    result = sweep.stiffness_sweep(
+        oem, "6dof", factors=[10, 0.1, 1, 1], mounts=["left", "left"], directions=["u", "u"]
+    )
+    assert result.factors == (0.1, 1.0, 10.0)
+    assert [(c.mount, c.component) for c in result.cases] == [("left", "u")]
+
+
+def test_frf_variants_named_twice_are_studied_once(oem):
+    from mountopt.studies import frf
+
+    study = frf.frequency_response(oem, "idle", ["6dof", "6dof"], (1.0, 5.0), 3, 0.1)
+    assert [r.variant for r in study.responses] == ["6dof"]

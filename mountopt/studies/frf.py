@@ -52,7 +52,9 @@ def named_excitation(problem: Problem, name: str):
 
 def named_variants(problem: Problem, variants: Sequence[str] | None) -> list[str]:
     """The variants a study runs (default: every one), each known; errors name `variants`."""
-    names = [v.name for v in problem.variants] if variants is None else list(variants)
+    names = (
+        [v.name for v in problem.variants] if variants is None else list(dict.fromkeys(variants))
+    )
     if not names:
         raise InputError(["variants: choose at least one variant"])
     for name in names:

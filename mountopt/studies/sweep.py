@@ -50,7 +50,7 @@ def powertrain_mounts(problem: Problem) -> list[str]:
 def check_choices(
     option: str, chosen: Iterable[str], known: Iterable[str], what: str
 ) -> tuple[str, ...]:
-    chosen, known = tuple(chosen), list(known)
+    chosen, known = tuple(dict.fromkeys(chosen)), list(known)  # each once, in the given order
     unknown = [c for c in chosen if c not in known]
     if unknown:
         names = ", ".join(map(repr, unknown))
@@ -88,7 +88,7 @@ def check_factors(factors: Iterable[float]) -> tuple[float, ...]:
     bad = [f for f in factors if not np.isfinite(f) or f not in limits.FACTOR]
     if bad:
         raise InputError([f"factors: every factor must be {limits.FACTOR.describe()}, got {bad}"])
-    return factors
+    return tuple(sorted(set(factors)))  # each once, in order: the figures draw a line through them
 
 
 def _track(system: System, p: np.ndarray, shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
