@@ -969,6 +969,16 @@ def tra(problem: str, variant: str | None, out: str | None, as_json: bool) -> No
     _emit(output.tra_document(result), output.format_tra(result) + _wrote(written), as_json)
 
 
+def _design(path: str) -> Problem:
+    """The problem file of `robustness --design`; its errors say they are that file's."""
+    from .schema import load_problem
+
+    try:
+        return load_problem(path)
+    except InputError as error:
+        raise InputError(f"--design: {message}" for message in error.messages) from None
+
+
 @main.command()
 @problem_argument
 @click.option(
@@ -1024,13 +1034,12 @@ def robustness(
     from . import limits
     from .output import robustness as output
     from .parallel import executor
-    from .schema import load_problem
     from .studies.robustness import robustness as robustness_study
 
     loaded = _load(problem)
     limits.check_count("samples", samples, 0, limits.MAX_MONTE_CARLO_SAMPLES)
     limits.check_seed(seed)
-    design = load_problem(design_file) if design_file else None  # its warnings are PROBLEM's
+    design = _design(design_file) if design_file else None  # its warnings are PROBLEM's
     with _results(_out(out, problem)) as results, executor(scheduler) as runner:
         try:
             result = robustness_study(loaded, design, samples, seed, with_corners, runner)

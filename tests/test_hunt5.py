@@ -77,3 +77,20 @@ def test_frf_variants_named_twice_are_studied_once(oem):
 
     study = frf.frequency_response(oem, "idle", ["6dof", "6dof"], (1.0, 5.0), 3, 0.1)
     assert [r.variant for r in study.responses] == ["6dof"]
+
+
+def test_an_error_in_the_design_file_says_it_is_the_design_files(tmp_path):
+    """`robustness P --design D`: D's field errors read as P's (nothing named D)."""
+
+    def out_of_bounds(document):
+        document["mounts"][0]["stiffness"] = [1000, 1000, 1000]
+
+    design = _oem(tmp_path, out_of_bounds, "design.yaml")
+    result = run_cli(
+        "robustness", OEM_PATH, "--design", design, "--samples", "10", "--out", tmp_path / "o"
+    )
+    assert result.returncode == 2
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert errors and all(line.startswith("error: --design: ") for line in errors), errors
+    assert "optimization.variables[3].upper" in errors[0]
+    assert not (tmp_path / "o").exists()
