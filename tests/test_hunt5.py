@@ -9,6 +9,7 @@ from builders import OEM_PATH, solve_nl, written
 from conftest import run_cli
 
 from mountopt import export, optimize, schema
+from mountopt.errors import InputError
 
 
 def _oem(tmp_path, change, name="p.yaml"):
@@ -94,3 +95,56 @@ def test_an_error_in_the_design_file_says_it_is_the_design_files(tmp_path):
     assert errors and all(line.startswith("error: --design: ") for line in errors), errors
     assert "optimization.variables[3].upper" in errors[0]
     assert not (tmp_path / "o").exists()
+
+
+STRUT = {
+    "name": "strut",
+    "connects": ["engine", "body"],
+    "rod": {"ends": [[1400, 300, 100], [1400, 500, 100]], "stiffness": [500, 1000]},
+}
+
+
+@pytest.mark.parametrize(
+    ("block", "field", "what"),
+    [
+        (
+            lambda d: d["limits"]["force_n"].update(strut=[100, 100, 100]),
+            "limits.force_n",
+            "limits",
+        ),
+        (
+            lambda d: d["load_cases"]["curb"].update(
+                limits={"deflection_mm": {"strut": [5, 5, 5]}}
+            ),
+            "load_cases.curb.limits.deflection_mm",
+            "limits",
+        ),
+        (
+            lambda d: d.update(tolerances={"stiffness_percent": {"strut": 10}}),
+            "tolerances.stiffness_percent",
+            "tolerances",
+        ),
+    ],
+    ids=["limits", "case_limits", "tolerances"],
+)
+def test_a_torque_rod_in_a_per_mount_block_is_named_as_a_rod(tmp_path, block, field, what):
+    """A rod named in `limits` or `tolerances` was an 'unknown mount', though the file
+    defines it; these blocks apply to mounts only (README: "limits apply to mounts")."""
+
+    def change(document):
+        document["mounts"].append(STRUT)
+        block(document)
+
+    with pytest.raises(InputError) as raised:
+        schema.load_problem(_oem(tmp_path, change))
+    assert f"{field}.strut: 'strut' is a torque rod; {what} apply to mounts only" in str(
+        raised.value
+    )
+
+
+def test_a_mistyped_mount_in_limits_gets_a_suggestion(tmp_path):
+    def change(document):
+        document["limits"]["force_n"]["lefft"] = [1, 1, 1]
+
+    with pytest.raises(InputError, match=r"unknown mount 'lefft' \(did you mean 'left'\?\)"):
+        schema.load_problem(_oem(tmp_path, change))

@@ -272,8 +272,21 @@ DEFAULT_LIMIT = "default"
 _LIMIT_KINDS = (("deflection_mm", "deflection", MM), ("force_n", "force", 1.0))
 
 
+def _not_a_mount(name: str, names: list[str], rods: list[str], what: str) -> str:
+    """Why a per-mount block's key names no mount: a torque rod (`what` applies to mounts
+    only), or an unknown name."""
+    known = f"known: {', '.join(names)}; or 'default'"
+    if name in rods:
+        return f"'{name}' is a torque rod; {what} apply to mounts only ({known})"
+    return f"unknown mount '{name}'{did_you_mean(name, names)} ({known})"
+
+
 def _resolved_limits(
-    given: LimitsIn, names: list[str], where: tuple, inherited: Limits | None = None
+    given: LimitsIn,
+    names: list[str],
+    rods: list[str],
+    where: tuple,
+    inherited: Limits | None = None,
 ) -> tuple[Limits, Problems]:
     """Per element in file order: its own limit, else `default`, else none (SI). With
     `inherited` (a load case's), mount by mount: a mount the block names, or every mount where
@@ -284,7 +297,7 @@ def _resolved_limits(
         entries = getattr(given, key)
         for name in entries:
             if name != DEFAULT_LIMIT and name not in names:
-                message = f"unknown mount '{name}' (known: {', '.join(names)}; or 'default')"
+                message = _not_a_mount(name, names, rods, "limits")
                 errors.append(((*where, key, name), message))
         scaled = {n: None if v is None else tuple(x * scale for x in v) for n, v in entries.items()}
         if inherited is None or DEFAULT_LIMIT in scaled:
@@ -295,17 +308,22 @@ def _resolved_limits(
     return Limits(**resolved), errors
 
 
-def _limits(parsed: ProblemIn, mounts: list[Mount]) -> tuple[Limits, Problems]:
+def _limits(parsed: ProblemIn, mounts: list[Mount], rods: list[Rod]) -> tuple[Limits, Problems]:
     if parsed.limits is None:
         return Limits(), []
-    return _resolved_limits(parsed.limits, [m.name for m in mounts], ("limits",))
+    names, rod_names = [m.name for m in mounts], [r.name for r in rods]
+    return _resolved_limits(parsed.limits, names, rod_names, ("limits",))
 
 
 def _with_case_limits(
-    parsed: ProblemIn, cases: tuple[LoadCase, ...], mounts: list[Mount], limits: Limits
+    parsed: ProblemIn,
+    cases: tuple[LoadCase, ...],
+    mounts: list[Mount],
+    rods: list[Rod],
+    limits: Limits,
 ) -> tuple[tuple[LoadCase, ...], Problems]:
     """Each load case with its own `limits`, mount by mount over the top-level ones."""
-    names = [m.name for m in mounts]
+    names, rod_names = [m.name for m in mounts], [r.name for r in rods]
     chosen, errors = [], []
     for case in cases:
         given = parsed.load_cases[case.name].limits
@@ -313,7 +331,7 @@ def _with_case_limits(
             chosen.append(case)
             continue
         where = ("load_cases", case.name, "limits")
-        own, problems = _resolved_limits(given, names, where, limits)
+        own, problems = _resolved_limits(given, names, rod_names, where, limits)
         errors += problems
         chosen.append(replace(case, limits=own))
     return tuple(chosen), errors
@@ -326,15 +344,19 @@ WIDE_POSITION_MM = 10.0
 
 
 def _per_mount(
-    given: dict, names: list[str], where: tuple, scale: float, limit: float | None = None
+    given: dict,
+    names: list[str],
+    rods: list[str],
+    where: tuple,
+    scale: float,
+    limit: float | None = None,
 ) -> tuple[tuple[tuple[float, float, float], ...], Problems]:
     """Per element in file order: its own value, else `default`, else none (0); a number is
     every axis alike. In SI (times `scale`); each value must lie below `limit` if given."""
     errors: Problems = []
     for key, value in given.items():
         if key != DEFAULT_LIMIT and key not in names:
-            message = f"unknown mount '{key}' (known: {', '.join(names)}; or 'default')"
-            errors.append(((*where, key), message))
+            errors.append(((*where, key), _not_a_mount(key, names, rods, "tolerances")))
         values = (value,) if isinstance(value, float) else value
         if limit is not None and any(v >= limit for v in values):
             errors.append(
@@ -400,20 +422,28 @@ def _negative_stiffness_warnings(spec: TolerancesIn) -> list[str]:
     return warnings
 
 
-def _tolerances(parsed: ProblemIn, mounts: list[Mount]) -> tuple[Tolerances | None, Problems]:
+def _tolerances(
+    parsed: ProblemIn, mounts: list[Mount], rods: list[Rod]
+) -> tuple[Tolerances | None, Problems]:
     spec = parsed.tolerances
     if spec is None:
         return None, []
-    names = [m.name for m in mounts]
+    names, rod_names = [m.name for m in mounts], [r.name for r in rods]
     stiffness, errors = _per_mount(
         spec.stiffness_percent,
         names,
+        rod_names,
         ("tolerances", "stiffness_percent"),
         0.01,
         MAX_STIFFNESS_PERCENT,
     )
     position, position_errors = _per_mount(
-        spec.position_mm or {}, names, ("tolerances", "position_mm"), MM, MAX_POSITION_MM
+        spec.position_mm or {},
+        names,
+        rod_names,
+        ("tolerances", "position_mm"),
+        MM,
+        MAX_POSITION_MM,
     )
     errors += position_errors
     if not errors and not any(any(t) for t in (*stiffness, *position)):
@@ -896,10 +926,10 @@ def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | Non
     if crank_errors:
         raise fail(crank_errors)
     load_cases, case_errors = _load_cases(parsed, bodies, crank)
-    limits, limit_errors = _limits(parsed, mounts)
-    load_cases, case_limit_errors = _with_case_limits(parsed, load_cases, mounts, limits)
+    limits, limit_errors = _limits(parsed, mounts, rods)
+    load_cases, case_limit_errors = _with_case_limits(parsed, load_cases, mounts, rods, limits)
     limit_errors += case_limit_errors
-    tolerances, tolerance_errors = _tolerances(parsed, mounts)
+    tolerances, tolerance_errors = _tolerances(parsed, mounts, rods)
     if excitation_errors or case_errors or limit_errors or tolerance_errors:
         raise fail(excitation_errors + case_errors + limit_errors + tolerance_errors)
     statics = _Statics(crank, load_cases, limits)
