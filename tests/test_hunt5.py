@@ -148,3 +148,13 @@ def test_a_mistyped_mount_in_limits_gets_a_suggestion(tmp_path):
 
     with pytest.raises(InputError, match=r"unknown mount 'lefft' \(did you mean 'left'\?\)"):
         schema.load_problem(_oem(tmp_path, change))
+
+
+def test_a_binary_number_of_yaml_1_1_is_refused():
+    """PyYAML reads 0b10010110 as 150; YAML 1.2 reads it as text. It slipped past the check
+    of YAML 1.1-only numbers (a 150 kg engine from `mass: 0b10010110`)."""
+    from mountopt.io import yaml as problem_yaml
+
+    with pytest.raises(InputError, match=r"'0b10010110' is a number only in YAML 1\.1"):
+        problem_yaml.read_yaml("mass: 0b10010110\n", "x.yaml")
+    assert problem_yaml.read_yaml("mass: 0x96\n", "x.yaml").values["mass"] == 150  # 1.2 too

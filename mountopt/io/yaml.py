@@ -34,9 +34,11 @@ _STR = f"{_TAG}str"
 # the exponent's sign (1e5, 1.0e308, -2E-3).
 _EXPONENT_FLOAT = re.compile(r"[-+]?(?:[0-9]+(?:[.][0-9]*)?|[.][0-9]+)[eE][-+]?[0-9]+")
 # YAML 1.1's numbers that YAML 1.2 reads as text or as another number: 1_50 and 2:30 (150 in
-# YAML 1.1), and 0226 (octal there, 150; decimal 226 in YAML 1.2).
+# YAML 1.1), 0226 (octal there, 150; decimal 226 in YAML 1.2) and 0b101 (5 there, text in 1.2).
 _NUMBER_TAGS = {f"{_TAG}int", f"{_TAG}float"}
-_YAML11_ONLY_NUMBER = re.compile(r"[-+]?(?:[0-9.]*[_:][0-9_:.]*|0[0-7_]+)(?:[eE][-+]?[0-9]+)?")
+_YAML11_ONLY_NUMBER = re.compile(
+    r"[-+]?(?:[0-9.]*[_:][0-9_:.]*|0[0-7_]+|0b[01_]+)(?:[eE][-+]?[0-9]+)?"
+)
 MAX_DEPTH = 64  # nesting levels; a problem file needs about six
 
 Path = tuple[str | int, ...]
@@ -131,9 +133,9 @@ class _Reader:
         if plain and node.tag in _NUMBER_TAGS and _YAML11_ONLY_NUMBER.fullmatch(node.value):
             raise self.fail(
                 node,
-                f"{shown(node.value)} is a number only in YAML 1.1 (digit groups, base 60 or a "
-                "leading-zero octal), which reads it otherwise than YAML 1.2: write the number "
-                "plainly, without '_', ':' or a leading 0",
+                f"{shown(node.value)} is a number only in YAML 1.1 (digit groups, base 60, "
+                "binary or a leading-zero octal), which reads it otherwise than YAML 1.2: write "
+                "the number plainly, without '_', ':', '0b' or a leading 0",
             )
         try:
             return self.loader.construct_object(node)
