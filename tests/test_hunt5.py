@@ -158,3 +158,63 @@ def test_a_binary_number_of_yaml_1_1_is_refused():
     with pytest.raises(InputError, match=r"'0b10010110' is a number only in YAML 1\.1"):
         problem_yaml.read_yaml("mass: 0b10010110\n", "x.yaml")
     assert problem_yaml.read_yaml("mass: 0x96\n", "x.yaml").values["mass"] == 150  # 1.2 too
+
+
+def _still_order(document):
+    document["excitations"]["idle_to_drive"]["torque"]["amplitude"] = 0
+    document["excitations"]["idle_to_drive"]["force"] = {"amplitude": 0}
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        (
+            lambda d: (
+                _still_order(d),
+                d["optimization"]["constraints"].update(
+                    isolation_db={"excitation": "idle_to_drive", "min": 10, "points": 5}
+                ),
+            ),
+            "optimization.constraints.isolation_db.excitation",
+        ),
+        (
+            lambda d: (
+                _still_order(d),
+                d["optimization"]["objective"].update(
+                    transmitted_force={"excitation": "idle_to_drive", "weight": 1, "points": 5}
+                ),
+            ),
+            "optimization.objective.transmitted_force.excitation",
+        ),
+        (
+            lambda d: d["excitations"]["idle"]["loads"].update(
+                engine={"force": [0, 0, 0], "moment": [0, 0, 0]}
+            ),
+            "optimization.objective.body_response.excitation",
+        ),
+    ],
+    ids=["isolation_db", "transmitted_force", "body_response"],
+)
+def test_a_criterion_on_an_excitation_that_moves_nothing_is_refused(tmp_path, change, field):
+    """Zero loads: isolation_db wrote NaN into solution.json (a traceback), pareto divided by
+    F2 = 0 (a traceback), and weighted F2 or transmitted force stopped the solver at
+    Invalid_Number_Detected (sqrt at 0), all exit 1."""
+    path = _oem(tmp_path, change)
+    with pytest.raises(InputError, match=rf"{field}: '\w+' moves nothing in variant '12dof'"):
+        schema.load_problem(path)
+    command = "pareto" if field.endswith("body_response.excitation") else "solve"
+    result = run_cli(command, path, "--out", tmp_path / "out")
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_excitation_on_a_held_body_moves_nothing(tmp_path):
+    def change(document):
+        document["excitations"]["idle_to_drive"]["body"] = "body"
+        document["optimization"]["variant"] = "6dof"
+        document["optimization"]["objective"] = {
+            "transmitted_force": {"excitation": "idle_to_drive", "weight": 1, "points": 5}
+        }
+
+    with pytest.raises(InputError, match=r"acts on 'body', which is held"):
+        schema.load_problem(_oem(tmp_path, change))

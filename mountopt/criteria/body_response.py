@@ -39,7 +39,7 @@ from .base import (
     SymbolicModel,
     Terms,
 )
-from .harmonic import amplitudes, grid_data, grid_start, grid_terms
+from .harmonic import amplitudes, grid_data, grid_start, grid_terms, moves_nothing
 
 UNBOUNDED = 1e6  # epsilon of an F2 / F2_0 bound that does not bind (inf would make g infinite)
 
@@ -86,6 +86,8 @@ class BodyResponse(Criterion):
                 "(use transmitted_force or isolation_db for it)"
             )
             errors.append(context.error(("excitation",), message))
+        elif still := moves_nothing(context.excitations[block.excitation], context):
+            errors.append(context.error(("excitation",), f"{still}, or leave F2 out"))
         body = block.body
         if body is None:
             others = [

@@ -21,7 +21,8 @@ import casadi as ca
 import numpy as np
 
 from ..analysis.isolation import LoadGrid, SpeedResponse, load_grid, speed_response
-from .base import Block, Data, Setup, Symbolic, SymbolicModel, labelled
+from ..problem import Amplitude, Excitation, OrderExcitation
+from .base import Block, Conversion, Data, Setup, Symbolic, SymbolicModel, labelled
 
 TWO_PI = 2 * np.pi
 
@@ -144,3 +145,28 @@ class OnGrid:
     def grid_start(self, analysis, setup: Setup) -> np.ndarray:
         """The response variables' values at an analysed design."""
         return grid_start(self.response(analysis).q, setup.dof_scale, self._amplitude(setup))
+
+
+def moves_nothing(excitation: Excitation | OrderExcitation, context: Conversion) -> str | None:
+    """Why every response to an excitation is 0 at every design of the variant (the loads are
+    0 or act on held bodies), or None. A criterion on such a response has nothing to optimize,
+    and its normalization and derivatives are 0 / 0."""
+    if isinstance(excitation, Excitation):
+        moving = [
+            load
+            for load in excitation.loads
+            if context.free.get(load.body) and any((*load.force, *load.moment))
+        ]
+        reason = None if moving else "every force and moment it applies is 0 or on a held body"
+    elif not context.free.get(excitation.body):
+        reason = f"it acts on '{excitation.body}', which is held"
+    else:
+        amplitudes = [a for a in (excitation.torque, excitation.force) if a is not None]
+        zero = all(isinstance(a, Amplitude) and not any(a.values) for a in amplitudes)
+        reason = "its torque and force amplitudes are 0" if zero else None
+    if reason is None:
+        return None
+    return (
+        f"'{excitation.name}' moves nothing in variant '{context.variant}' ({reason}), so the "
+        "response to it is 0 at every design; give it a load"
+    )

@@ -46,7 +46,7 @@ from .base import (
     SymbolicModel,
     Terms,
 )
-from .harmonic import OnGrid, grid_terms
+from .harmonic import OnGrid, grid_terms, moves_nothing
 
 DEFAULT_POINTS = 21
 
@@ -84,7 +84,11 @@ def excitation_of(context: Conversion, name: str) -> Excitation | OrderExcitatio
     if name not in context.excitations:
         known = ", ".join(context.excitations) or "none defined"
         raise InputError([context.error(("excitation",), f"unknown excitation '{name}' ({known})")])
-    return context.excitations[name]
+    excitation = context.excitations[name]
+    still = moves_nothing(excitation, context)
+    if still:
+        raise InputError([context.error(("excitation",), still)])
+    return excitation
 
 
 def grid_points(excitation: Excitation | OrderExcitation, points: int) -> int:
