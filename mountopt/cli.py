@@ -121,6 +121,24 @@ def _held_excitation_loads(problem: Problem, name: str, names: list[str] | None)
     ]
 
 
+def _zero_excitation_loads(problem: Problem, name: str) -> list[str]:
+    """An excitation's loads that are 0: they move nothing, and every response to them is 0."""
+    from .problem import Amplitude, Excitation
+
+    chosen = problem.excitations.get(name)
+    if isinstance(chosen, Excitation):
+        return [
+            f"excitations.{name}.loads.{load.body}: every force and moment is 0, so this load "
+            "moves nothing"
+            for load in chosen.loads
+            if not any((*load.force, *load.moment))
+        ]
+    amplitudes = [a for a in (getattr(chosen, "torque", None), getattr(chosen, "force", None)) if a]
+    if amplitudes and all(isinstance(a, Amplitude) and not any(a.values) for a in amplitudes):
+        return [f"excitations.{name}: its torque and force amplitudes are 0: every response is 0"]
+    return []
+
+
 def _load(path: str) -> Problem:
     from .schema import load_problem
 
@@ -818,6 +836,7 @@ def frf(
     loaded = _load(problem)
     _warn(_variant_warnings(loaded, _names(variants)))
     _warn(_held_excitation_loads(loaded, excitation, _names(variants)))
+    _warn(_zero_excitation_loads(loaded, excitation))
     with _results(_out(out, problem)) as results:
         study = frf_study.frequency_response(
             loaded,
@@ -879,6 +898,7 @@ def isolation(
 
     loaded = _load(problem)
     _warn(_variant_warnings(loaded, _names(variants)))
+    _warn(_zero_excitation_loads(loaded, excitation))
     with _results(_out(out, problem)) as results:
         study = isolation_study.isolation_study(
             loaded, excitation, _names(variants), points, _progress("isolation", not as_json)

@@ -218,3 +218,25 @@ def test_an_excitation_on_a_held_body_moves_nothing(tmp_path):
 
     with pytest.raises(InputError, match=r"acts on 'body', which is held"):
         schema.load_problem(_oem(tmp_path, change))
+
+
+def test_frf_and_isolation_warn_of_an_excitation_of_zero_loads(tmp_path):
+    """Odd but legal: the study runs, but said nothing of its all-zero (or empty) tables."""
+
+    def change(document):
+        document["excitations"]["idle"]["loads"]["engine"] = {"force": [0, 0, 0]}
+        document["excitations"]["idle_to_drive"]["torque"]["amplitude"] = 0
+        document["excitations"]["idle_to_drive"]["force"] = {"amplitude": 0}
+        document["optimization"]["objective"]["body_response"] = {"weight": 0}
+
+    path = _oem(tmp_path, change)
+    frf = run_cli("frf", path, "--excitation", "idle", "--points", "3", "--out", tmp_path / "f")
+    assert frf.returncode == 0, frf.stderr
+    assert "warning: excitations.idle.loads.engine: every force and moment is 0" in frf.stderr
+    isolation = run_cli(
+        "isolation", path, "--excitation", "idle_to_drive", "--points", "3", "--out", tmp_path / "i"
+    )
+    assert isolation.returncode == 0, isolation.stderr
+    assert "warning: excitations.idle_to_drive: its torque and force amplitudes are 0" in (
+        isolation.stderr
+    )
