@@ -240,3 +240,19 @@ def test_frf_and_isolation_warn_of_an_excitation_of_zero_loads(tmp_path):
     assert "warning: excitations.idle_to_drive: its torque and force amplitudes are 0" in (
         isolation.stderr
     )
+
+
+def test_an_inertia_too_small_for_any_body_of_its_mass_warns(tmp_path):
+    """The engine's moments typed in t m^2 (1e-3 of kg m^2) gave rotational modes at 200-500
+    Hz without a word: a radius of gyration of 7.75 mm, where a solid osmium sphere of 168.8 kg
+    (radius 121 mm) has sqrt(2/5) 121 = 76.7 mm."""
+
+    def change(document):
+        inertia = document["bodies"]["engine"]["inertia"]
+        document["bodies"]["engine"]["inertia"] = {k: v * 1e-3 for k, v in inertia.items()}
+
+    problem = schema.load_problem(_oem(tmp_path, change))
+    (warning,) = [w for w in problem.warnings if w.startswith("bodies.engine.inertia")]
+    assert "radius of gyration" in warning and "7.75 mm" in warning and "76.7 mm" in warning
+    plain = schema.load_problem(OEM_PATH)
+    assert not any("osmium" in w for w in plain.warnings)

@@ -57,7 +57,7 @@ from .models import (
     TolerancesIn,
     VariableIn,
 )
-from .plausibility import unit_slip_warnings
+from .plausibility import compactness_warning, unit_slip_warnings
 
 Problems = list[tuple[tuple, str]]
 
@@ -134,9 +134,11 @@ def _bodies(document: ProblemIn) -> tuple[list[Body], Problems, list[str]]:
         error = error or _inertia_condition(Body(name, body.mass, (0.0,) * 3, inertia))
         if error:
             errors.append((where, error))
+        converted = Body(name, body.mass, tuple(c * MM for c in body.cg), inertia)
+        warning = warning or (None if error else compactness_warning(converted))
         if warning:
             warnings.append(f"bodies.{name}.inertia: {warning}")
-        bodies.append(Body(name, body.mass, tuple(c * MM for c in body.cg), inertia))
+        bodies.append(converted)
     return bodies, errors, warnings
 
 

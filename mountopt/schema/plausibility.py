@@ -17,6 +17,7 @@ import numpy as np
 
 from ..problem import Body, Mount, Rod
 
+DENSEST = 22_590.0  # kg/m^3: osmium, the densest element
 LEAST_SPREAD = 0.25  # radii of gyration: real layouts spread their mounts over 2-5
 PLAUSIBLE_HZ = (1.0, 60.0)  # the translational estimate's plausible range
 
@@ -24,6 +25,26 @@ PLAUSIBLE_HZ = (1.0, 60.0)  # the translational estimate's plausible range
 def _spread(positions: list[tuple[float, float, float]]) -> float:
     points = np.array(positions)
     return float(np.max(np.linalg.norm(points[:, None] - points[None], axis=2)))
+
+
+def compactness_warning(body: Body) -> str | None:
+    """No body is more compact than a solid sphere of the densest material: its mean principal
+    moment, sum of r^2 dm over 3 x 2, is least for that sphere, 2/5 m R^2. A radius of gyration
+    below the sphere's is a slip of the inertia's (or the mass's) unit."""
+    principal = np.linalg.eigvalsh(body.inertia_tensor())
+    if principal[0] <= 0:
+        return None  # not a body's tensor: an error of its own
+    radius = float(np.sqrt(np.mean(principal) / body.mass))
+    sphere = float((3 * body.mass / (4 * np.pi * DENSEST)) ** (1 / 3))
+    least = np.sqrt(2 / 5) * sphere
+    if radius >= least:
+        return None
+    return (
+        f"the radius of gyration sqrt(mean principal moment / mass) is {1e3 * radius:.3g} mm, "
+        f"less than the {1e3 * least:.3g} mm of a solid osmium sphere of {body.mass:g} kg, the "
+        "most compact body there is: were the moments typed in another unit than kg m^2 (or "
+        "the mass in another than kg)? Its rotational modes come out too high"
+    )
 
 
 def unit_slip_warnings(powertrain: Body, mounts: list[Mount], rods: list[Rod]) -> list[str]:
