@@ -256,3 +256,13 @@ def test_an_inertia_too_small_for_any_body_of_its_mass_warns(tmp_path):
     assert "radius of gyration" in warning and "7.75 mm" in warning and "76.7 mm" in warning
     plain = schema.load_problem(OEM_PATH)
     assert not any("osmium" in w for w in plain.warnings)
+
+
+def test_a_matrix_just_beyond_the_orthonormal_tolerance_says_by_how_much(tmp_path):
+    """|T T' - I| = 0.0201 read '0.020 > 0.02'."""
+
+    def change(document):
+        document["mounts"][0]["orientation"] = {"matrix": [[1.01, 0, 0], [0, 1, 0], [0, 0, 1]]}
+
+    with pytest.raises(InputError, match=r"\|T T' - I\| = 0\.0201 > 0\.02"):
+        schema.load_problem(_oem(tmp_path, change))

@@ -47,7 +47,7 @@ def _nearest_rotation(raw: np.ndarray, axes: str) -> tuple[np.ndarray, str | Non
     deviation = np.abs(raw @ raw.T - np.eye(3)).max()
     if deviation > ORTHONORMAL_TOLERANCE:
         return raw, (
-            f"{axes} are not orthonormal (|T T' - I| = {deviation:.3f} > "
+            f"{axes} are not orthonormal (|T T' - I| = {deviation:.3g} > "
             f"{ORTHONORMAL_TOLERANCE}): not a rotation"
         )
     if np.linalg.det(raw) < 0:
