@@ -1,5 +1,6 @@
 """The fifth hostile-input hunt: per-case limits, export, frequency-dependent mounts and the
-CLI's flags, as a user meets them. Each test failed before its fix."""
+CLI's flags, as a user meets them. Each test failed before its fix, but the last, which
+checks a rule that held."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ import pytest
 import yaml
 from builders import OEM_PATH, solve_nl, written
 from conftest import run_cli
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from mountopt import export, optimize, schema
 from mountopt.errors import InputError
@@ -266,3 +269,43 @@ def test_a_matrix_just_beyond_the_orthonormal_tolerance_says_by_how_much(tmp_pat
 
     with pytest.raises(InputError, match=r"\|T T' - I\| = 0\.0201 > 0\.02"):
         schema.load_problem(_oem(tmp_path, change))
+
+
+# --- per-case limits: the documented rule, over random blocks -------------------------------
+
+MOUNTS = ["left", "right", "rear", "left_front", "right_front", "left_rear", "right_rear"]
+LIMIT = st.one_of(st.none(), st.integers(1, 50).map(lambda v: [v, v + 1, v + 2]))
+BLOCK = st.dictionaries(st.sampled_from([*MOUNTS, "default"]), LIMIT, max_size=4)
+
+
+def _expected(top: dict | None, case: dict | None, mount: str):
+    """README: a mount the case names takes the case's value; with a `default` in the case,
+    every mount it does not name takes that default; else the top-level rule (the mount's
+    own, else `default`, else none)."""
+    if case is not None and (mount in case or "default" in case):
+        return case.get(mount, case.get("default"))
+    top = top or {}
+    return top.get(mount, top.get("default"))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(top=st.one_of(st.none(), BLOCK), case=st.one_of(st.none(), BLOCK), kind=st.booleans())
+def test_case_limits_follow_the_documented_rule(top, case, kind):
+    key, attribute, scale = (
+        ("deflection_mm", "deflection", 1e-3) if kind else ("force_n", "force", 1)
+    )
+    document = yaml.safe_load(OEM_PATH.read_text())
+    document["limits"] = None if top is None else {key: top}
+    if case is not None:
+        document["load_cases"]["curb"]["limits"] = {key: case}
+    problem = schema.problem_from_document(document, "random.yaml")
+    curb = next(c for c in problem.load_cases if c.name == "curb")
+    other = next(c for c in problem.load_cases if c.name == "wot_first")
+    for index, mount in enumerate(m.name for m in problem.mounts):
+        for chosen, block in ((curb, case), (other, None)):
+            limits = chosen.limits if chosen.limits is not None else problem.limits
+            value = limits.of(attribute, index)
+            expected = _expected(top, block, mount)
+            assert value == (
+                None if expected is None else pytest.approx([v * scale for v in expected])
+            )
