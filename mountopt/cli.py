@@ -121,6 +121,24 @@ def _held_excitation_loads(problem: Problem, name: str, names: list[str] | None)
     ]
 
 
+def _zero_excitation_loads(problem: Problem, name: str) -> list[str]:
+    """An excitation's loads that are 0: they move nothing, and every response to them is 0."""
+    from .problem import Amplitude, Excitation
+
+    chosen = problem.excitations.get(name)
+    if isinstance(chosen, Excitation):
+        return [
+            f"excitations.{name}.loads.{load.body}: every force and moment is 0, so this load "
+            "moves nothing"
+            for load in chosen.loads
+            if not any((*load.force, *load.moment))
+        ]
+    amplitudes = [a for a in (getattr(chosen, "torque", None), getattr(chosen, "force", None)) if a]
+    if amplitudes and all(isinstance(a, Amplitude) and not any(a.values) for a in amplitudes):
+        return [f"excitations.{name}: its torque and force amplitudes are 0: every response is 0"]
+    return []
+
+
 def _load(path: str) -> Problem:
     from .schema import load_problem
 
@@ -612,7 +630,10 @@ def _wrote(paths: list[Path]) -> str:
 
 
 def _names(value: str | None) -> list[str] | None:
-    return None if value is None else [v.strip() for v in value.split(",") if v.strip()]
+    """The names of a comma-separated option, each once, in the given order."""
+    if value is None:
+        return None
+    return list(dict.fromkeys(v.strip() for v in value.split(",") if v.strip()))
 
 
 def _numbers(option: str, value: str) -> list[float]:
@@ -815,6 +836,7 @@ def frf(
     loaded = _load(problem)
     _warn(_variant_warnings(loaded, _names(variants)))
     _warn(_held_excitation_loads(loaded, excitation, _names(variants)))
+    _warn(_zero_excitation_loads(loaded, excitation))
     with _results(_out(out, problem)) as results:
         study = frf_study.frequency_response(
             loaded,
@@ -876,6 +898,7 @@ def isolation(
 
     loaded = _load(problem)
     _warn(_variant_warnings(loaded, _names(variants)))
+    _warn(_zero_excitation_loads(loaded, excitation))
     with _results(_out(out, problem)) as results:
         study = isolation_study.isolation_study(
             loaded, excitation, _names(variants), points, _progress("isolation", not as_json)
@@ -966,6 +989,16 @@ def tra(problem: str, variant: str | None, out: str | None, as_json: bool) -> No
     _emit(output.tra_document(result), output.format_tra(result) + _wrote(written), as_json)
 
 
+def _design(path: str) -> Problem:
+    """The problem file of `robustness --design`; its errors say they are that file's."""
+    from .schema import load_problem
+
+    try:
+        return load_problem(path)
+    except InputError as error:
+        raise InputError(f"--design: {message}" for message in error.messages) from None
+
+
 @main.command()
 @problem_argument
 @click.option(
@@ -1021,13 +1054,12 @@ def robustness(
     from . import limits
     from .output import robustness as output
     from .parallel import executor
-    from .schema import load_problem
     from .studies.robustness import robustness as robustness_study
 
     loaded = _load(problem)
     limits.check_count("samples", samples, 0, limits.MAX_MONTE_CARLO_SAMPLES)
     limits.check_seed(seed)
-    design = load_problem(design_file) if design_file else None  # its warnings are PROBLEM's
+    design = _design(design_file) if design_file else None  # its warnings are PROBLEM's
     with _results(_out(out, problem)) as results, executor(scheduler) as runner:
         try:
             result = robustness_study(loaded, design, samples, seed, with_corners, runner)
