@@ -446,10 +446,19 @@ def solve(
 
     if local and starts is not None:
         raise InputError(["--local: runs one start; leave out --starts"])
+    if local and seed is not None:
+        raise InputError(["--seed: seeds the search's screening, and --local screens nothing"])
     loaded = _load(problem)
     _check_search_flags(starts, seed)
     if robust is not None:
         loaded = _with_robust(loaded, robust)
+    if local and scheduler is not None and getattr(loaded.optimization, "robust", None) is None:
+        raise InputError(
+            [
+                "--scheduler: --local runs one solve, here, and without a robust form (whose "
+                "Monte Carlo check the workers would share) there is nothing to send out"
+            ]
+        )
     with _results(_out(out, problem)) as results:  # --out is checked before any work
         # Prepared once, here: it validates the block and the solver before any work, and the
         # forked child that searches inherits it (its first start).

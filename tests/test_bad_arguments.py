@@ -25,6 +25,14 @@ BAD = {
         ("sweep", OEM, "--factors", ",".join(["1"] * 1001)),
         "--factors: at most 1000 factors, got 1001",
     ),
+    "solve --local with --seed": (
+        ("solve", OEM, "--local", "--seed", "3"),
+        "--seed: seeds the search's screening, and --local screens nothing",
+    ),
+    "solve --local with --scheduler, nothing robust": (
+        ("solve", OEM, "--local", "--scheduler", "local:2"),
+        "--scheduler: --local runs one solve, here",
+    ),
     "sweep no mount": (("sweep", OEM, "--mounts", ","), "--mounts: choose at least one mount"),
     "frf no variant": ((*FRF, "--variants", ","), "--variants: choose at least one variant"),
     "frf loss factor nan": (
