@@ -785,6 +785,7 @@ def sensitivity(
                     progress=_progress("sobol", enabled=not as_json),
                     executor=runner,
                 )
+            _warn(sensitivity_study.constant_responses(result))
             _warn(sensitivity_study.rough_indices(result))
             written = output.write_sobol(result, results.stage)
             document, text = output.sobol_document(result), output.format_sobol(result)

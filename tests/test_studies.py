@@ -209,3 +209,32 @@ def test_a_repeated_mode_with_an_undamped_combination_is_found_whatever_its_basi
     assert undamped_modes(np.array([1.0, 1.0]), turned, np.eye(2)) == []
     # apart in frequency, each mode stands alone: the second (along the undamped DOF) is found
     assert undamped_modes(np.array([1.0, 4.0]), np.eye(2), damping) == [(1,)]
+
+
+def test_a_sobol_study_over_a_loss_factor_alone_says_every_index_is_zero_by_definition():
+    """Undamped modes do not depend on a loss factor: no response varies, so the indices are
+    0 by definition (0 / 0 in the estimator), which a warning says; with the stiffness in the
+    box every response varies, and nothing is said."""
+    from mountopt.studies.sensitivity import constant_responses
+
+    problem = _point_mass()
+    loss = DesignVariable(
+        "mounts.m.loss_factor", ("mounts.m.loss_factor",), (0.0,), (0.5,), (0.0,), 1.0, True
+    )
+    alone = sobol_sensitivity(problem, samples=8, variables=(loss,))
+    assert set(alone.constant) == set(alone.first_order)
+    assert all(not values.any() for values in alone.total.values())
+    (warning,) = constant_responses(alone)
+    assert "no frequency or rate varies" in warning and "every index is 0" in warning
+    stiffness = DesignVariable(
+        "mounts.m.stiffness",
+        tuple(f"mounts.m.stiffness.{c}" for c in "uvw"),
+        tuple(0.5 * k for k in STIFFNESS),
+        tuple(1.5 * k for k in STIFFNESS),
+        STIFFNESS,
+        1e-3,
+        False,
+    )
+    varied = sobol_sensitivity(problem, samples=8, variables=(stiffness, loss))
+    frequencies = [key for key in varied.first_order if key.startswith("frequency")]
+    assert not set(frequencies) & set(varied.constant)

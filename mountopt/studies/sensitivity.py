@@ -224,9 +224,29 @@ class SobolResult:
     total: dict[str, np.ndarray]
     first_order_conf: dict[str, np.ndarray]
     total_conf: dict[str, np.ndarray]
+    constant: tuple[str, ...] = ()  # responses that do not vary over the box: indices 0
 
 
 ROUGH_CONFIDENCE = 0.25  # a 95 % interval wider than this (either side): indices in [0, 1]
+
+
+def constant_responses(result: SobolResult) -> list[str]:
+    """A warning where responses do not vary over the variables' box (bounds of no width, or
+    variables the modes do not depend on, such as a loss factor): their indices are 0, not
+    estimates."""
+    if not result.constant:
+        return []
+    if len(result.constant) == len(result.first_order):
+        return [
+            "variables: no frequency or rate varies over the bounds of "
+            f"{', '.join(result.variables)} (bounds of no width, or parameters the modes do not "
+            "depend on), so every index is 0"
+        ]
+    one = len(result.constant) == 1
+    return [
+        f"{', '.join(result.constant)}: {'does' if one else 'do'} not vary over the variables' "
+        f"bounds, so {'its' if one else 'their'} indices are 0"
+    ]
 
 
 def rough_indices(result: SobolResult) -> list[str]:
@@ -309,7 +329,7 @@ def sobol_sensitivity(
     unit = sobol_sample.sample(definition, samples, calc_second_order=False, seed=seed)
     parameters = space.parameter_rows(unit, system.parameters.nominal)
     directions, frequencies, rates = _batched(problem, variant, parameters, progress, executor)
-    first, total, first_conf, total_conf = {}, {}, {}, {}
+    first, total, first_conf, total_conf, constant = {}, {}, {}, {}, []
     for kind, values in (("frequency", frequencies), ("decoupling", rates)):
         for a, direction in enumerate(directions):
             key = f"{kind}_{direction}"
@@ -317,6 +337,7 @@ def sobol_sensitivity(
             if np.ptp(response) <= 1e-12 * max(1.0, float(np.abs(response).max())):
                 zero = np.zeros(space.size)  # a response that does not vary depends on nothing
                 first[key], total[key], first_conf[key], total_conf[key] = (zero,) * 4
+                constant.append(key)
                 continue
             # SALib treats a seed of 0 as "no seed", so its bootstrap gets seed + 1.
             indices = sobol_analyze.analyze(
@@ -334,6 +355,7 @@ def sobol_sensitivity(
         total,
         first_conf,
         total_conf,
+        tuple(constant),
     )
 
 
