@@ -173,7 +173,8 @@ def with_elements(problem: Problem, rng: np.random.Generator) -> Problem:
 
 
 def oracle_input(problem: Problem, variant: Variant) -> tuple[dict, list, dict]:
-    """The arguments of `exudyn_frequencies` for a problem and variant."""
+    """The arguments of `exudyn_frequencies` (and the first three of `exudyn_linearized`) for a
+    problem and variant."""
     bodies = {
         b.name: {"mass": b.mass, "cg": list(b.cg), "inertia": b.inertia_tensor()}
         for b in problem.bodies
@@ -186,11 +187,18 @@ def oracle_input(problem: Problem, variant: Variant) -> tuple[dict, list, dict]:
             "rotation": np.asarray(m.rotation),
             "rotational_stiffness": list(m.rotational_stiffness),
             "attachment_stiffness": m.attachment_stiffness,
+            "loss_factor": m.loss_factor,
         }
         for m in problem.mounts
     ]
     elements += [
-        {"connects": r.connects, "ends": r.ends, "stiffness": r.stiffness} for r in problem.rods
+        {
+            "connects": r.connects,
+            "ends": r.ends,
+            "stiffness": r.stiffness,
+            "loss_factor": r.loss_factor,
+        }
+        for r in problem.rods
     ]
     return bodies, elements, {k: list(v) for k, v in variant.free.items()}
 
