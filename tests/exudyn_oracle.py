@@ -411,6 +411,8 @@ def _load_vector(mbs) -> np.ndarray:
     settings = exu.SimulationSettings()
     settings.staticSolver.useLoadFactor = False
     settings.staticSolver.verboseMode = 0
+    settings.solution.file.write = False  # else a solution/ folder in the working directory
+    settings.solution.sensors.active = False
     solver = exu.MainSolverStatic()
     solver.InitializeSolver(mbs, settings)
     solver.ComputeODE2RHS(mbs)
