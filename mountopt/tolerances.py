@@ -31,8 +31,9 @@ def robust_obstacles(tolerances: Tolerances | None, mounts) -> list[str]:
 
 
 def frequency_dependence(mounts: tuple[Mount, ...] | list[Mount]) -> str | None:
-    """Why the tolerance studies and the robust form cannot take these mounts, if they
-    cannot: both differentiate and batch the constant K only."""
+    """Why the robust form cannot take these mounts, if it cannot: its first-order model
+    differentiates the constant K only. (The Monte Carlo takes each sample's own fixed
+    points.)"""
     dependent = [m.name for m in mounts if m.frequency_dependent]
     if not dependent:
         return None

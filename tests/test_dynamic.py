@@ -457,6 +457,16 @@ def test_two_modes_on_one_fixed_point_are_not_both_called_converged():
     assert all(j in result.stiffness.unconverged for _, j in pairs)
 
 
+def _frequency_dependent(source: str):
+    """The hydraulic set, or the table mount's problem (at each mode's frequency or at 12 Hz)."""
+    if source == "hydraulic":
+        return load_problem(ROOT / "problems" / "nvhteam_140kg_hydromount.yaml")
+    document = yaml.safe_load(TABLE_PROBLEM)
+    if source == "table at modal_frequency_hz":
+        document["modal_frequency_hz"] = 12.0
+    return problem_from_document(document)
+
+
 def _central_elasticities(problem, parameters, step=1e-6):
     """(k / f) df / dk and k dE / dk of the powertrain's tracked modes by central differences
     of the whole modal analysis (the fixed points found anew at each side)."""
@@ -498,13 +508,7 @@ def test_the_local_sensitivity_of_frequency_dependent_mounts_is_that_of_the_fixe
     hydraulic mount's frequency elasticities are off by 3.5e-2, its rates' by 0.15.)"""
     from mountopt.studies.sensitivity import local_sensitivity
 
-    if source == "hydraulic":
-        problem = load_problem(ROOT / "problems" / "nvhteam_140kg_hydromount.yaml")
-    else:
-        document = yaml.safe_load(TABLE_PROBLEM)
-        if source == "table at modal_frequency_hz":
-            document["modal_frequency_hz"] = 12.0
-        problem = problem_from_document(document)
+    problem = _frequency_dependent(source)
     result = local_sensitivity(problem)
     frequency, rate = _central_elasticities(problem, result.parameters)
     for j, direction in enumerate(result.directions):
@@ -516,9 +520,92 @@ def test_the_local_sensitivity_of_frequency_dependent_mounts_is_that_of_the_fixe
             assert expected == pytest.approx(rate[direction, name], abs=1e-6), (direction, name)
 
 
-def test_the_sobol_study_of_a_frequency_dependent_mount_says_what_takes_it():
+def _hydromount(tolerance_percent: float | None = None):
+    document = yaml.safe_load((ROOT / "problems" / "nvhteam_140kg_hydromount.yaml").read_text())
+    if tolerance_percent is not None:
+        document["tolerances"] = {"stiffness_percent": tolerance_percent}
+    return problem_from_document(document)
+
+
+def _scattered(system, count: int, spread: float, seed: int = 0) -> np.ndarray:
+    """Parameter rows with every mount stiffness scaled by a uniform factor 1 +- spread."""
+    nominal = system.parameters.nominal
+    columns = [k for k, name in enumerate(system.parameters.names) if ".stiffness." in name]
+    rows = np.tile(nominal, (count, 1))
+    rng = np.random.default_rng(seed)
+    rows[:, columns] *= rng.uniform(1 - spread, 1 + spread, (count, len(columns)))
+    return rows
+
+
+@pytest.mark.parametrize("source", ["hydraulic", "table", "table at modal_frequency_hz"])
+def test_the_batched_fixed_points_are_those_of_the_one_design_iteration(source):
+    """`batch_analysis` of a frequency-dependent system runs every design's fixed points at
+    once; each design alone, through `analyse` (the scan for further solutions and all), gives
+    the same modes, and NaN marks exactly the designs where a mode did not converge."""
+    from mountopt.analysis.modal import batch_analysis, energy_distribution
+
+    problem = _frequency_dependent(source)
+    system = build_system(problem)
+    rows = _scattered(system, 60, 0.3)
+    batch = batch_analysis(system, rows)
+    lost = 0
+    for s, p in enumerate(rows):
+        alone = analyse(system, p)
+        if not alone.stiffness.converged:
+            assert np.isnan(batch.frequencies_hz[s]).any()
+            lost += 1
+            continue
+        assert np.allclose(batch.frequencies_hz[s], alone.frequencies_hz, rtol=1e-12, atol=0)
+        energy = energy_distribution(system.matrices(p).mass, alone.shapes)
+        assert np.allclose(batch.energy[s], energy, rtol=0, atol=1e-10)
+    assert lost == int(np.isnan(batch.frequencies_hz).any(axis=1).sum())
+    assert lost < 10  # the hydraulic mount's fluid resonance catches a few designs
+
+
+def test_a_monte_carlo_of_a_hydraulic_mount_takes_each_samples_own_fixed_points():
+    """The pass rate of the band and the tracked frequencies of each sample against the one
+    design analysis of that sample; a sample whose fixed point was not found fails."""
+    from mountopt.analysis.modal import body_modes
+    from mountopt.studies.robustness import robustness, study_setup
+    from mountopt.tolerances import tolerance_set
+
+    problem = _hydromount(tolerance_percent=10)
+    result = robustness(problem, samples=200, seed=3)
+    setup = study_setup(problem, setup_vector := build_system(problem).parameters.nominal)
+    tolerances = tolerance_set(setup.system, problem.tolerances, setup.space.written)
+    deviations = tolerances.samples(200, np.random.default_rng([3, 0]))
+    rows = tolerances.parameters_at(setup_vector, deviations)
+    inside, lost = [], 0
+    for s, p in enumerate(rows):
+        alone = analyse(setup.system, p)
+        if not alone.stiffness.converged:
+            assert np.isnan(result.frequencies_hz[s]).all()
+            inside.append(False)
+            lost += 1
+            continue
+        tracked = {m.direction: m.frequency_hz for m in body_modes(alone, problem.powertrain)}
+        expected = [tracked[d] for d in result.directions]
+        assert np.allclose(result.frequencies_hz[s], expected, rtol=1e-12, atol=0)
+        inside.append(all(5 - 1e-6 <= f <= 30 + 1e-6 for f in expected))
+    assert result.unconverged == lost
+    (band,) = [c for c in result.monte_carlo.criteria if c.key == "frequency_band_hz"]
+    assert band.pass_rate == pytest.approx(np.mean(inside), abs=1e-12)
+
+
+def test_a_sobol_study_of_frequency_dependent_mounts_runs_where_its_fixed_points_are_found():
+    """The table mount's box: every run's fixed points converge, and the indices say the
+    table mount's stiffness drives the modes it carries most (ST well above 0) while the
+    constant mount's lateral stiffness leaves the vertical mode alone. Near the hydraulic
+    mount's fluid resonance some runs lose a mode (as `modes` reports of such a design), and
+    the study says how many instead of estimating from a broken scheme."""
     from mountopt.studies.sensitivity import sobol_sensitivity
 
-    problem = load_problem(ROOT / "problems" / "nvhteam_140kg_hydromount.yaml")
-    with pytest.raises(InputError, match=r"m1 depends on frequency \(the local study"):
-        sobol_sensitivity(problem, samples=8)
+    table = problem_from_document(yaml.safe_load(TABLE_PROBLEM))
+    result = sobol_sensitivity(table, samples=64)
+    assert all(np.all(np.isfinite(v)) for v in result.total.values())
+    names = list(result.variables)
+    total = result.total["frequency_z"]
+    assert total[names.index("mounts.c.stiffness.w")] > 0.2
+    assert total[names.index("mounts.a.stiffness.u")] < 0.05
+    with pytest.raises(InputError, match=r"model runs a mode's fixed point f = f\(K'\(f\)\) "):
+        sobol_sensitivity(_hydromount(), samples=8)

@@ -107,21 +107,25 @@ def test_a_closed_form_elasticity():
             assert result.frequency_elasticity[a, p] == pytest.approx(own, abs=1e-12)
 
 
+STIFFNESS_VARIABLE = DesignVariable(
+    "mounts.m.stiffness",
+    tuple(f"mounts.m.stiffness.{c}" for c in "uvw"),
+    tuple(0.5 * k for k in STIFFNESS),
+    tuple(1.5 * k for k in STIFFNESS),
+    STIFFNESS,
+    1e-3,
+    False,
+)
+LOSS_FACTOR_VARIABLE = DesignVariable(
+    "mounts.m.loss_factor", ("mounts.m.loss_factor",), (0.0,), (0.5,), (0.0,), 1.0, True
+)
+
+
 def test_sobol_indices_vanish_for_a_parameter_the_modes_ignore():
     problem = _point_mass()
     variables = (
-        DesignVariable(
-            "mounts.m.stiffness",
-            tuple(f"mounts.m.stiffness.{c}" for c in "uvw"),
-            tuple(0.5 * k for k in STIFFNESS),
-            tuple(1.5 * k for k in STIFFNESS),
-            STIFFNESS,
-            1e-3,
-            False,
-        ),
-        DesignVariable(
-            "mounts.m.loss_factor", ("mounts.m.loss_factor",), (0.0,), (0.5,), (0.0,), 1.0, True
-        ),  # undamped modes do not depend on it
+        STIFFNESS_VARIABLE,
+        LOSS_FACTOR_VARIABLE,  # undamped modes do not depend on it
     )
     result = sobol_sensitivity(problem, samples=512, variables=variables)
     loss = result.variables.index("mounts.m.loss_factor")
@@ -218,23 +222,12 @@ def test_a_sobol_study_over_a_loss_factor_alone_says_every_index_is_zero_by_defi
     from mountopt.studies.sensitivity import constant_responses
 
     problem = _point_mass()
-    loss = DesignVariable(
-        "mounts.m.loss_factor", ("mounts.m.loss_factor",), (0.0,), (0.5,), (0.0,), 1.0, True
-    )
-    alone = sobol_sensitivity(problem, samples=8, variables=(loss,))
+    alone = sobol_sensitivity(problem, samples=8, variables=(LOSS_FACTOR_VARIABLE,))
     assert set(alone.constant) == set(alone.first_order)
     assert all(not values.any() for values in alone.total.values())
     (warning,) = constant_responses(alone)
     assert "no frequency or rate varies" in warning and "every index is 0" in warning
-    stiffness = DesignVariable(
-        "mounts.m.stiffness",
-        tuple(f"mounts.m.stiffness.{c}" for c in "uvw"),
-        tuple(0.5 * k for k in STIFFNESS),
-        tuple(1.5 * k for k in STIFFNESS),
-        STIFFNESS,
-        1e-3,
-        False,
-    )
-    varied = sobol_sensitivity(problem, samples=8, variables=(stiffness, loss))
+    variables = (STIFFNESS_VARIABLE, LOSS_FACTOR_VARIABLE)
+    varied = sobol_sensitivity(problem, samples=8, variables=variables)
     frequencies = [key for key in varied.first_order if key.startswith("frequency")]
     assert not set(frequencies) & set(varied.constant)

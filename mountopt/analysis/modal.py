@@ -317,6 +317,8 @@ def batch_analysis(
     names the parameters that differ between the rows (default: found from them).
     """
     parameters = np.atleast_2d(np.asarray(parameters, float))
+    if system.frequency_dependent:
+        return _batch_dynamic(system, parameters, varying)
     varying, function = reduced_function(system, parameters, varying)
     program = instructions(function)
     count, n = len(parameters), system.size
@@ -339,6 +341,26 @@ def batch_analysis(
     return BatchModes(system.dof_labels, frequencies, energy)
 
 
+def _batch_dynamic(
+    system: System, parameters: np.ndarray, varying: tuple[int, ...] | None
+) -> BatchModes:
+    """`batch_analysis` where elements depend on frequency: each design's modes at their own
+    fixed points (`batch_dynamic`; NaN where one did not converge)."""
+    from .batch_dynamic import batch_dynamic_modes
+
+    varying_columns, _ = reduced_function(system, parameters, varying, outputs=("M",))
+    count, n = len(parameters), system.size
+    frequencies, energy = np.empty((count, n)), np.empty((count, n, n))
+    mass_function = system.reduced(tuple(int(i) for i in varying_columns), parameters[0], ("M",))
+    for start in range(0, count, BATCH_CHUNK):
+        chunk = slice(start, min(start + BATCH_CHUNK, count))
+        rows = parameters[chunk]
+        frequencies[chunk], shapes = batch_dynamic_modes(system, rows, varying_columns)
+        (mass,) = batch_evaluate(mass_function, rows[:, varying_columns])
+        energy[chunk] = shapes * (mass @ shapes)
+    return BatchModes(system.dof_labels, frequencies, energy)
+
+
 def batch_body_modes(
     batch: BatchModes, body: str
 ) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
@@ -347,7 +369,10 @@ def batch_body_modes(
     arrays."""
     rows = _body_rows(batch.dof_labels, body)
     directions = tuple(batch.dof_labels[k].split(".")[1] for k in rows)
-    energy = batch.energy[:, rows, :]  # (N, k DOFs, n modes)
+    # A design with a mode not found (a fixed point that did not converge: NaN) could give
+    # any of its directions to the wrong mode: all of its are NaN.
+    lost = np.isnan(batch.frequencies_hz).any(axis=1)
+    energy = np.where(lost[:, None, None], 0.0, batch.energy[:, rows, :])  # (N, k, n modes)
     modes = np.argmax(energy, axis=2)  # (N, k)
     ordered = np.sort(modes, axis=1)
     for s in np.flatnonzero(np.any(ordered[:, 1:] == ordered[:, :-1], axis=1)):
@@ -355,4 +380,5 @@ def batch_body_modes(
     design = np.arange(len(modes))[:, None]
     frequencies = batch.frequencies_hz[design, modes]
     decoupling = energy[design, np.arange(len(rows))[None, :], modes]
+    frequencies[lost], decoupling[lost] = np.nan, np.nan
     return directions, frequencies, decoupling

@@ -80,6 +80,7 @@ def robustness_document(result: Robustness) -> dict:
         ],
         "corners": None,
         "left_out": dict(result.left_out),
+        "unconverged_samples": result.unconverged,
     }
     if monte is not None and monte.predicted is not None:
         document["predicted_pass_rate"] = monte.predicted
@@ -139,6 +140,11 @@ def format_robustness(result: Robustness) -> str:
         ]
         if monte.predicted is not None:
             lines.append(f"predicted by the first-order model: {_percent(monte.predicted)}")
+    if result.unconverged:
+        lines.append(
+            f"in {result.unconverged} sample(s) a tracked mode's fixed point f = f(K'(f)) did "
+            "not converge: counted as failing every constraint, left out of the percentiles"
+        )
     if result.corners is not None:
         corners = result.corners
         which = (
@@ -197,6 +203,9 @@ def _outside(values: np.ndarray, edges: list[tuple[float, float]]) -> float:
 
 
 def _panels(result: Robustness) -> tuple[list, list]:
+    """Histograms of the samples whose modes were all found."""
+    found = ~np.isnan(result.frequencies_hz).any(axis=1)
+    frequencies, rates = result.frequencies_hz[found], result.rates[found]
     frequency, rate = [], []
     for j, mode in enumerate(result.modes):
         limits: list[tuple[float, str]] = []
@@ -208,7 +217,7 @@ def _panels(result: Robustness) -> tuple[list, list]:
             low, high = result.windows[mode.direction]
             limits += [(low, "window"), (high, "window")]
             edges.append((low, high))
-        values = result.frequencies_hz[:, j]
+        values = frequencies[:, j]
         title = f"mode {mode.direction}"
         if edges:
             title += f": {100 * _outside(values, edges):.1f} % outside"
@@ -216,11 +225,11 @@ def _panels(result: Robustness) -> tuple[list, list]:
         least = result.minimum_rates.get(mode.direction)
         title = f"mode {mode.direction}"
         if least is not None:
-            title += f": {100 * _outside(result.rates[:, j], [(least, np.inf)]):.1f} % below"
+            title += f": {100 * _outside(rates[:, j], [(least, np.inf)]):.1f} % below"
         rate.append(
             plots.HistogramPanel(
                 title,
-                100 * result.rates[:, j],
+                100 * rates[:, j],
                 100 * mode.nominal_rate,
                 () if least is None else ((100 * least, "least rate"),),
             )
@@ -246,7 +255,10 @@ def write_robustness(result: Robustness, out: Path) -> list[Path]:
     ]
     frequency, rate = _panels(result)
     count = len(result.frequencies_hz)
-    title = f"{result.problem}: {count} samples, {result.tolerances.describe()}"
+    shown = f"{count} samples"
+    if result.unconverged:
+        shown = f"{count - result.unconverged} of {count} samples (the rest not converged)"
+    title = f"{result.problem}: {shown}, {result.tolerances.describe()}"
     jobs = [
         (
             plots.histogram_chart,

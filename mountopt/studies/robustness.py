@@ -31,7 +31,6 @@ from ..tolerances import (
     ToleranceSet,
     corner_deviations,
     corners,
-    frequency_dependence,
     tolerance_set,
 )
 
@@ -214,6 +213,7 @@ class Robustness:
     frequencies_hz: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     rates: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     executor: str = "in this process"
+    unconverged: int = 0  # samples (and corners) where a tracked mode's fixed point was not found
 
     @property
     def directions(self) -> tuple[str, ...]:
@@ -282,8 +282,6 @@ def _require(problem: Problem) -> None:
         )
     if problem.tolerances is None:
         raise InputError(["tolerances: the file gives no `tolerances` block"])
-    if reason := frequency_dependence(problem.mounts):
-        raise InputError([f"tolerances: the robustness analysis {reason}"])
 
 
 def robustness(
@@ -348,6 +346,7 @@ def robustness(
         frequencies_hz=frequencies,
         rates=rates,
         executor=executor.describe(),
+        unconverged=int(np.isnan(frequencies).any(axis=1).sum()),
         **_marks(setup),
     )
 
@@ -359,11 +358,19 @@ def _spreads(setup: Setup, frequencies: np.ndarray, rates: np.ndarray) -> tuple[
             direction,
             float(nominal.frequencies_hz[j]),
             float(nominal.rates[j]),
-            tuple(float(v) for v in np.percentile(frequencies[:, j], PERCENTILES)),
-            tuple(float(v) for v in np.percentile(rates[:, j], PERCENTILES)),
+            tuple(float(v) for v in _percentiles(frequencies[:, j])),
+            tuple(float(v) for v in _percentiles(rates[:, j])),
         )
         for j, direction in enumerate(setup.tracking.directions)
     )
+
+
+def _percentiles(values: np.ndarray) -> np.ndarray:
+    """Of the samples whose modes were found (a frequency-dependent mode's fixed point may
+    not converge: NaN)."""
+    if np.isnan(values).all():
+        return np.full(len(PERCENTILES), np.nan)
+    return np.nanpercentile(values, PERCENTILES)
 
 
 def _marks(setup: Setup) -> dict:

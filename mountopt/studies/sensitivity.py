@@ -89,21 +89,6 @@ def eigen_derivatives(
     return d_lambda, d_energy
 
 
-def constant_stiffness(system: System) -> None:
-    """The Sobol study batches the constant K; frequency-dependent elements would need a
-    fixed-point iteration per sample, which it does not run."""
-    dependent = [m.name for m in system.problem.mounts if m.frequency_dependent]
-    if dependent:
-        names = ", ".join(dependent)
-        verb = "depends" if len(dependent) == 1 else "depend"
-        raise InputError(
-            [
-                f"method: the Sobol study supports constant stiffness only, and {names} {verb} "
-                "on frequency (the local study, `sweep` and `solve` take them)"
-            ]
-        )
-
-
 def _fixed_point_derivatives(
     system: System, result, indices: list[int], modes: list[int], rows: list[int]
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -319,7 +304,6 @@ def sobol_sensitivity(
              "in for them (a torque rod's stiffness is not a parameter)"]
         )  # fmt: skip
     system = tracked_system(problem, variant)
-    constant_stiffness(system)
     space = design_space(variables, system.parameters)
     definition = {
         "num_vars": space.size,
@@ -329,6 +313,15 @@ def sobol_sensitivity(
     unit = sobol_sample.sample(definition, samples, calc_second_order=False, seed=seed)
     parameters = space.parameter_rows(unit, system.parameters.nominal)
     directions, frequencies, rates = _batched(problem, variant, parameters, progress, executor)
+    lost = int(np.isnan(frequencies).any(axis=1).sum())
+    if lost:  # Saltelli's estimators need every run of the scheme
+        raise InputError(
+            [
+                f"variables: in {lost:,} of {len(parameters):,} model runs a mode's fixed point "
+                "f = f(K'(f)) did not converge (see `mountopt modes` at such a design), and the "
+                "Sobol estimators need every run; narrower bounds may keep clear of it"
+            ]
+        )
     first, total, first_conf, total_conf, constant = {}, {}, {}, {}, []
     for kind, values in (("frequency", frequencies), ("decoupling", rates)):
         for a, direction in enumerate(directions):
