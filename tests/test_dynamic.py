@@ -609,3 +609,26 @@ def test_a_sobol_study_of_frequency_dependent_mounts_runs_where_its_fixed_points
     assert total[names.index("mounts.a.stiffness.u")] < 0.05
     with pytest.raises(InputError, match=r"model runs a mode's fixed point f = f\(K'\(f\)\) "):
         sobol_sensitivity(_hydromount(), samples=8)
+
+
+def test_the_roll_mode_of_a_frequency_dependent_system_is_one_of_its_modes():
+    """`tra` names the roll mode among the modes at their own frequencies (those `modes`
+    lists), not among the quasi-static stiffness's modes."""
+    from mountopt.analysis.tra import analyse_tra
+
+    document = yaml.safe_load((ROOT / "problems" / "nvhteam_140kg_hydromount.yaml").read_text())
+    document["powertrain"] = {"body": "engine", "crank_axis": [0, 1, 0]}
+    system = build_system(problem_from_document(document))
+    result = analyse_tra(system)
+    own = analyse(system).frequencies_hz
+    quasi_static = (
+        np.sqrt(
+            np.linalg.eigvals(
+                np.linalg.solve(system.matrices().mass, system.matrices().stiffness)
+            ).real
+        )
+        / TWO_PI
+    )
+    assert result.roll_frequency_hz == pytest.approx(own[result.roll_mode], rel=1e-12)
+    assert np.min(np.abs(quasi_static - result.roll_frequency_hz)) > 1e-3
+    assert result.frequency_dependent

@@ -28,7 +28,7 @@ import numpy as np
 from ..errors import InputError
 from ..model import System
 from ..problem import DIRECTIONS, Problem
-from .modal import analyse_matrices, mac, require_held
+from .modal import analyse, mac, require_held
 
 CRANK_AXIS_FIELD = "powertrain.crank_axis"
 
@@ -141,6 +141,7 @@ class TraResult:
     roll_mode: int  # 0-based, in the variant's frequency order
     roll_frequency_hz: float
     tra_purity: float
+    frequency_dependent: bool = False  # the modes at their own f; the residual's K quasi-static
 
     @property
     def angle_deg(self) -> float:
@@ -172,7 +173,7 @@ def analyse_tra(system: System, p: np.ndarray | None = None) -> TraResult:
     tra = torque_roll_axis(body.inertia_tensor(), crank)
     shape = np.zeros(system.size)
     shape[rows] = tra_shape(tra)
-    modal = analyse_matrices(matrices, system.dof_labels)
+    modal = analyse(system, p)  # with frequency-dependent elements, each mode at its own f
     purities = mac(matrices.mass, shape, modal.shapes)
     roll = int(np.argmax(purities))
     return TraResult(
@@ -187,4 +188,5 @@ def analyse_tra(system: System, p: np.ndarray | None = None) -> TraResult:
         roll_mode=roll,
         roll_frequency_hz=float(modal.frequencies_hz[roll]),
         tra_purity=float(purities[roll]),
+        frequency_dependent=system.frequency_dependent,
     )

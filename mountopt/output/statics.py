@@ -198,6 +198,9 @@ def format_tra(result: TraResult) -> str:
         f"{result.roll_frequency_hz:.4f} Hz, TRA purity (M-weighted MAC with the rotation about "
         f"the TRA) {result.tra_purity:.4f}",
     ]
+    if result.frequency_dependent:
+        lines[-2] += " (K: the elements' quasi-static stiffness)"
+        lines[-1] += " (the modes at their own frequencies, as `modes` gives them)"
     return "\n".join(lines) + "\n"
 
 
