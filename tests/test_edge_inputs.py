@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 import yaml
 from builders import edited_oem, written
@@ -159,3 +160,21 @@ def test_a_powertrain_on_rods_alone_draws_its_layout_and_studies_say_what_they_l
         assert run.returncode == 2 and "Traceback" not in run.stderr, run.stderr
         assert "error: mounts: " in run.stderr and "torque rod" in run.stderr
         assert not (tmp_path / method).exists()
+
+
+def test_the_layout_figure_draws_every_torque_rod_from_end_to_end(tmp_path):
+    """The rods were left out of `layout.png` and `solution_layout.png` (only mounts were
+    drawn): each is now a segment between its two ends, in mm, inside the views' extent."""
+    from mountopt.analysis.tra import analyse_tra
+    from mountopt.model import build_system
+    from mountopt.output.plots import _extent
+    from mountopt.output.statics import layout_panel
+    from mountopt.schema import load_problem
+
+    system = build_system(load_problem(_rods_only(tmp_path)))
+    panel = layout_panel("rods", system, system.parameters.nominal, analyse_tra(system))
+    assert list(panel.rods) == [name for name, _, _ in RODS]
+    for name, a, b in RODS:
+        assert np.allclose(panel.rods[name], [a, b], atol=1e-9)
+    low, high = _extent([panel])
+    assert np.allclose(low, [0, 0, 0]) and np.allclose(high, [200, 200, 200])

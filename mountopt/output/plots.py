@@ -13,7 +13,7 @@ import os
 import signal
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 
@@ -384,6 +384,7 @@ class LayoutPanel:
     cgs: dict[str, np.ndarray]
     mounts: dict[str, tuple[np.ndarray, np.ndarray]]  # name -> (position, axes as rows)
     lines: tuple[LayoutLine, ...] = ()
+    rods: dict[str, np.ndarray] = field(default_factory=dict)  # name -> its two ends (2, 3)
 
 
 VIEWS = (("top (X-Y)", 0, 1), ("side (X-Z)", 0, 2), ("front (Y-Z)", 1, 2))
@@ -393,6 +394,7 @@ AXIS_COLOURS = ("#c0392b", "#27ae60", "#2e86c1")  # u, v, w
 def _extent(panels: list[LayoutPanel]) -> tuple[np.ndarray, np.ndarray]:
     points = [p for panel in panels for p in panel.cgs.values()]
     points += [position for panel in panels for position, _ in panel.mounts.values()]
+    points += [end for panel in panels for ends in panel.rods.values() for end in ends]
     stacked = np.array(points, float)
     return stacked.min(axis=0), stacked.max(axis=0)
 
@@ -400,7 +402,8 @@ def _extent(panels: list[LayoutPanel]) -> tuple[np.ndarray, np.ndarray]:
 def layout_chart(title: str, panels: list[LayoutPanel], path: str | Path) -> Path:
     """Three views (top, side, front) of one or more designs drawn over each other, the last
     in full colour and the ones before it faded: every body's CG, the mounts with their u, v,
-    w axes as short arrows, and lines such as the TRA and the eTRA.
+    w axes as short arrows, the torque rods from end to end, and lines such as the TRA and
+    the eTRA.
 
     Drawn for speed, as `response_chart` is: three axes whatever the number of designs, the
     arrows as one quiver per axis and view, fixed margins (no tight-layout passes) and one
@@ -456,6 +459,13 @@ def _draw_panel(ax, panel: LayoutPanel, i: int, j: int, span: float, alpha: floa
             for name, position in zip(panel.mounts, positions, strict=True):
                 ax.text(position[i], position[j], f"{name}  ", fontsize=7, color="#555555",
                         ha="right", va="top")  # fmt: skip
+    for k, (name, ends) in enumerate(panel.rods.items()):
+        label = "torque rod" if named and k == 0 else None
+        ax.plot(ends[:, i], ends[:, j], "-s", color="#7d3c98", lw=2.2, markersize=4,
+                alpha=alpha, label=label)  # fmt: skip
+        if named and i + j == 1:
+            middle = ends.mean(axis=0)
+            ax.text(middle[i], middle[j], f"  {name}", fontsize=7, color="#7d3c98", va="bottom")
     for line in panel.lines:
         if line.shared and not named:
             continue

@@ -214,8 +214,8 @@ def _parameter(system: System, p: np.ndarray, name: str) -> float:
 def layout_panel(
     title: str, system: System, p: np.ndarray, tra: TraResult | None
 ) -> plots.LayoutPanel:
-    """One design: every body's CG, each mount at its position with its axes, and with a TRA
-    analysis the crank axis, the TRA and the eTRA."""
+    """One design: every body's CG, each mount at its position with its axes, each torque
+    rod from end to end, and with a TRA analysis the crank axis, the TRA and the eTRA."""
     problem = system.problem
     cgs = {b.name: np.asarray(to_mm(np.array(b.cg)), float) for b in problem.bodies}
     mounts = {}
@@ -227,6 +227,7 @@ def layout_panel(
             for local in LOCAL_AXES
         ]
         mounts[mount.name] = (to_mm(np.array(position)), np.array(axes))
+    rods = {rod.name: to_mm(np.array(rod.ends, float)) for rod in problem.rods}
     lines = ()
     if tra is not None:
         cg = cgs[tra.body]
@@ -243,7 +244,7 @@ def layout_panel(
             ),
         )
         title += f" (eTRA {tra.angle_deg:.1f} deg, {to_mm(tra.offset_m):.0f} mm off)"
-    return plots.LayoutPanel(title, cgs, mounts, lines)
+    return plots.LayoutPanel(title, cgs, mounts, lines, rods)
 
 
 def write_tra(result: TraResult, system: System, out: Path) -> list[Path]:
