@@ -632,3 +632,32 @@ def test_the_roll_mode_of_a_frequency_dependent_system_is_one_of_its_modes():
     assert result.roll_frequency_hz == pytest.approx(own[result.roll_mode], rel=1e-12)
     assert np.min(np.abs(quasi_static - result.roll_frequency_hz)) > 1e-3
     assert result.frequency_dependent
+
+
+@pytest.mark.parametrize("track_damping", [0.0, 600.0, 1200.0])
+def test_the_light_track_damping_warning_gives_where_the_storage_stiffness_is_negative(
+    track_damping,
+):
+    """Against a dense scan of Re K*(w) of the lumped form itself (it named the blocked
+    resonance sqrt(k_f / m_e) / 2 pi, 13.8 Hz, where K' was negative only from 10.1 Hz to
+    11.8 Hz)."""
+    import re
+
+    from mountopt.problem import Hydraulic
+    from mountopt.schema.dynamics import hydraulic_warning
+
+    k_r, k_f, m_e = 4.0e5, 6.0e5, 80.0
+    fluid = Hydraulic(2, k_f, m_e, track_damping)
+    warning = hydraulic_warning(0, k_r, fluid)
+    frequencies = np.linspace(0.1, 40.0, 400_001)
+    w = TWO_PI * frequencies
+    storage = (k_r + k_f * (-(w**2) * m_e + 1j * w * track_damping)
+               / (k_f - w**2 * m_e + 1j * w * track_damping)).real  # fmt: skip
+    negative = frequencies[storage < 0]
+    numbers = [float(v) for v in re.findall(r"(\d+\.?\d*)(?= Hz| to )", warning)]
+    pole = np.sqrt(k_f / m_e) / TWO_PI
+    if track_damping == 0:
+        assert numbers == pytest.approx([pole, negative.min()], rel=1e-3)
+        assert negative.max() == pytest.approx(pole, rel=1e-3)
+    else:
+        assert numbers == pytest.approx([negative.min(), negative.max()], rel=1e-3)

@@ -105,17 +105,21 @@ def hydraulic_warning(index: int, k_r: float, fluid: Hydraulic) -> str | None:
     where = f"mounts[{index}].hydraulic"
     k_f, m, c = fluid.fluid_stiffness, fluid.fluid_mass, fluid.track_damping
     pole = np.sqrt(k_f / m) / (2 * np.pi)
-    if c == 0:
+    if c == 0:  # Re K* = k_r - k_f u m / (k_f - u m): negative from u = k_r k_f / (m (k_r + k_f))
+        onset = np.sqrt(k_r * k_f / (m * (k_r + k_f))) / (2 * np.pi)
         return (
-            f"{where}.c_e: no track damping: the stiffness has a pole at {pole:.4g} Hz and turns "
-            "negative below it"
+            f"{where}.c_e: no track damping: the stiffness has a pole at {pole:.4g} Hz, and its "
+            f"storage part is negative from {onset:.4g} Hz up to it"
         )
     # Re K* (times |D|^2) is A u^2 + B u + C0 in u = w^2 (README); it stays positive unless
-    # the quadratic has positive roots.
+    # the quadratic has positive roots, and is negative between them.
     a, b, c0 = (k_r + k_f) * m**2, (k_r + k_f) * c**2 - (2 * k_r + k_f) * k_f * m, k_r * k_f**2
-    if b < 0 and b * b - 4 * a * c0 > 0:
+    discriminant = b * b - 4 * a * c0
+    if b < 0 and discriminant > 0:
+        low, high = ((-b + sign * np.sqrt(discriminant)) / (2 * a) for sign in (-1, 1))
+        band = [np.sqrt(u) / (2 * np.pi) for u in (low, high)]
         return (
-            f"{where}.c_e: the track damping is so light that the storage stiffness turns "
-            f"negative near {pole:.4g} Hz (the loss angle passes 90 degrees)"
+            f"{where}.c_e: the track damping is so light that the storage stiffness is negative "
+            f"from {band[0]:.4g} to {band[1]:.4g} Hz (the loss angle passes 90 degrees there)"
         )
     return None
