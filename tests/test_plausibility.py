@@ -8,6 +8,7 @@ import re
 
 import numpy as np
 import pytest
+import yaml
 from conftest import ROOT
 
 from mountopt.analysis.modal import analyse
@@ -99,3 +100,21 @@ def test_a_mount_beyond_rubber_travel_with_no_limit_is_warned(tmp_path):
     limited = path.with_name("limited.yaml")
     limited.write_text(text + "limits:\n  deflection_mm: {default: [60, 60, 60]}\n")
     assert not large_deflections(analyse_static(build_system(load_problem(limited), "6dof")))
+
+
+def test_gravity_typed_in_m_per_s2_is_warned_of_and_one_g_is_not():
+    """`gravity` is in g: [0, 0, -9.81] is 9.81 g, a 63 mm sag and 9 kN mount forces that
+    only said LIMITS EXCEEDED. A 3 g pothole case stays silent."""
+    from builders import edited_oem, setting
+
+    from mountopt.schema.load import problem_from_document
+
+    def gravity_warnings(vector):
+        change = setting(("load_cases", "curb", "gravity"), vector)
+        problem = problem_from_document(yaml.safe_load(edited_oem(change)))
+        return [w for w in problem.warnings if ".gravity:" in w]
+
+    (warning,) = gravity_warnings([0, 0, -9.81])
+    assert warning.startswith("load_cases.curb.gravity: [0, 0, -9.81] is 9.81 g")
+    assert "typed in m/s^2" in warning
+    assert gravity_warnings([0, 0, -3]) == []

@@ -496,7 +496,21 @@ def _static_warnings(parsed: ProblemIn) -> list[str]:
                 f"mounts[{index}].static_stiffness: {list(static)} exceeds the (dynamic) "
                 f"stiffness {list(mount.stiffness)} on some axis; rubber is stiffer dynamically"
             )
-    return warnings
+    return warnings + _gravity_unit_warnings(parsed)
+
+
+UNLIKELY_G = 6.0  # a load case's acceleration in g beyond any a vehicle's mounts see statically
+
+
+def _gravity_unit_warnings(parsed: ProblemIn) -> list[str]:
+    """`gravity: [0, 0, -9.81]` is 9.81 g, not 1 g: the unit slip behind an unlikely size."""
+    return [
+        f"load_cases.{name}.gravity: {_listed(case.gravity)} is {size:.3g} g (the field is in "
+        "g, 1 = 9.81 m/s^2); was it typed in m/s^2?"
+        for name, case in (parsed.load_cases or {}).items()
+        if case.gravity is not None
+        and (size := float(np.linalg.norm(case.gravity))) > UNLIKELY_G
+    ]
 
 
 def _variants(document: ProblemIn) -> list[Variant]:
