@@ -508,8 +508,7 @@ def _gravity_unit_warnings(parsed: ProblemIn) -> list[str]:
         f"load_cases.{name}.gravity: {_listed(case.gravity)} is {size:.3g} g (the field is in "
         "g, 1 = 9.81 m/s^2); was it typed in m/s^2?"
         for name, case in (parsed.load_cases or {}).items()
-        if case.gravity is not None
-        and (size := float(np.linalg.norm(case.gravity))) > UNLIKELY_G
+        if case.gravity is not None and (size := float(np.linalg.norm(case.gravity))) > UNLIKELY_G
     ]
 
 
