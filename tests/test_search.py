@@ -236,3 +236,23 @@ def test_one_held_variable_among_free_ones_is_named_and_the_search_goes_on():
     settings = replace(problem.optimization.search, screen=64, starts=2, hits=0)
     summary = explore(problem, settings).solution.search
     assert summary.starts == 2 and summary.stop is Stop.STARTS
+
+
+def test_a_search_that_no_design_can_satisfy_runs_one_start_and_says_so():
+    """Six modes 1 Hz apart do not fit in a 1 Hz band: the file's check warns so, and the
+    search ran 32 starts and then said a start elsewhere might find a feasible design."""
+    import yaml
+    from builders import edited_oem, setting
+
+    from mountopt.output.optimization import search_lines
+    from mountopt.schema.load import problem_from_document
+
+    text = edited_oem(setting(("optimization", "constraints", "frequency_band_hz"), [15, 16]))
+    problem = problem_from_document(yaml.safe_load(text))
+    assert any("no design can be feasible" in w for w in problem.warnings)
+    solution = explore(problem).solution
+    summary = solution.search
+    assert summary.starts == 1 and summary.screened == 0 and summary.stop is Stop.INFEASIBLE
+    assert solution.status != "optimal"
+    (line,) = search_lines(summary)
+    assert "no other start can help" in line and "elsewhere" not in line

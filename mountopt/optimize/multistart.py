@@ -61,6 +61,7 @@ class Stop(StrEnum):
     CANDIDATES = "candidates"  # no screened design left, nor a verified optimum to refine
     TIME = "time"  # the safety cap on the search's time
     HELD = "held"  # every design variable held (lower = upper): one design, one start
+    INFEASIBLE = "infeasible"  # a criterion proves that no design can be feasible: one start
 
     def describe(self, settings: SearchSettings) -> str:
         return {
@@ -70,6 +71,7 @@ class Stop(StrEnum):
             Stop.TIME: f"the safety cap of {settings.time_s:g} s was reached (a rerun may "
             "stop elsewhere)",
             Stop.HELD: "every design variable is held (lower = upper): there is one design",
+            Stop.INFEASIBLE: "a criterion shows that no design can be feasible",
         }[self]
 
 
@@ -390,6 +392,13 @@ def _best(solutions: list[Solution]) -> int:
     return min(range(len(solutions)), key=rank)
 
 
+def _proven_infeasible(prepared: Prepared) -> list[str]:
+    """What the criteria prove of the settings alone: no design can meet them (the same
+    reasons the file's check warns of)."""
+    settings, modes = prepared.settings, len(prepared.tracking)
+    return [r for c in settings.criteria if (r := c.explain_infeasible(settings, modes))]
+
+
 def explore(
     problem: Problem,
     settings: SearchSettings | None = None,
@@ -415,7 +424,8 @@ def explore(
     )
     settings = settings or base.settings.search
     held = not np.any(base.space.span > 0)
-    if held:  # no box to sample: every start would be the same design
+    hopeless = _proven_infeasible(base)
+    if held or hopeless:  # no box to sample, or no start could succeed: one is enough
         settings = local_settings(settings)
     initial = base.space.normalized(base.space.initial)
     screening = screen(base, settings.screen, settings.seed, executor) if settings.screen else None
@@ -473,6 +483,8 @@ def explore(
     best = _best(solutions)
     if held:
         stop = Stop.HELD
+    elif hopeless:
+        stop = Stop.INFEASIBLE
     summary = SearchSummary(
         settings=settings,
         screened=0 if screening is None else len(screening),

@@ -53,6 +53,11 @@ def search_lines(search: SearchSummary | None) -> list[str]:
             "search: none: every design variable is held (lower = upper), so there is one "
             "design, the file's; the solve checks it"
         ]
+    if search is not None and search.stop is Stop.INFEASIBLE:
+        return [
+            "search: none: a constraint can be met by no design (see the warning), so one "
+            "local solve shows the least infeasible design it reaches; no other start can help"
+        ]
     if search is None or (search.starts == 1 and not search.screened):
         return ["search: none: one local solve from the file's initial design"]
     n = search.starts
