@@ -4,6 +4,7 @@ crashed with a traceback or was refused for a rounding. Each test failed before 
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -178,3 +179,34 @@ def test_the_layout_figure_draws_every_torque_rod_from_end_to_end(tmp_path):
         assert np.allclose(panel.rods[name], [a, b], atol=1e-9)
     low, high = _extent([panel])
     assert np.allclose(low, [0, 0, 0]) and np.allclose(high, [200, 200, 200])
+
+
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        (None, "no body but the powertrain moves in variant '6dof', so F2 has no default body"),
+        ("nosuch", "unknown body 'nosuch' (known: engine)"),
+    ],
+)
+def test_f2_on_a_rigid_base_says_which_body_to_name(body, message):
+    """On a rigid base F2 has no default body: the message said F2 needed a body 'other than
+    the powertrain', yet `body: engine` (the powertrain's own CG) is what works."""
+    from conftest import ROOT
+
+    from mountopt.schema.load import problem_from_document
+
+    document = yaml.safe_load((ROOT / "problems" / "nvh_150kg.yaml").read_text())
+    document["optimization"] = {
+        "variables": [
+            {"path": "mounts.m1.stiffness", "lower": [50, 50, 50], "upper": [500, 500, 500]}
+        ],
+        "objective": {
+            "decoupling": {"weight": 1.0},
+            "body_response": {"weight": 0, "excitation": "crank_torque"}
+            | ({} if body is None else {"body": body}),
+        },
+    }
+    with pytest.raises(InputError, match=re.escape(message)):
+        problem_from_document(document)
+    document["optimization"]["objective"]["body_response"]["body"] = "engine"
+    problem_from_document(document)

@@ -96,11 +96,18 @@ class BodyResponse(Criterion):
                 if name != context.powertrain and context.free.get(name)
             ]
             body = max(others, key=lambda b: b.mass).name if others else None
-        if body is None or not context.free.get(body):
+        if body is None:
             message = (
-                f"needs a body with free DOFs in variant '{context.variant}' other than the "
-                "powertrain"
+                f"no body but the powertrain moves in variant '{context.variant}', so F2 has "
+                "no default body (the heaviest other free one): name the body, e.g. "
+                f"`body: {context.powertrain}` for the powertrain's own CG"
             )
+            errors.append(context.error(("body",), message))
+        elif body not in context.bodies:
+            known = ", ".join(context.bodies)
+            errors.append(context.error(("body",), f"unknown body '{body}' (known: {known})"))
+        elif not context.free.get(body):
+            message = f"'{body}' has no free DOF in variant '{context.variant}': it cannot move"
             errors.append(context.error(("body",), message))
         if errors:
             raise InputError(errors)

@@ -242,7 +242,8 @@ def _pareto_settings(settings: Optimization) -> Optimization:
         raise InputError(
             [
                 "optimization.objective.body_response.excitation: the Pareto front of F1 and F2 "
-                "needs an excitation for the body response"
+                "needs an excitation for the body response; write `body_response: {weight: 0, "
+                "excitation: <one of the file's excitations>}` under optimization.objective"
             ]
         )
     decoupling = settings.criterion(Decoupling)  # its per-mode weights kept: F1 as defined
