@@ -306,3 +306,19 @@ def test_check_summarizes_the_optimization_and_the_tolerances():
     document = json.loads(run_cli("check", OEM, "--json").stdout)
     assert len(document["optimization"]["design_variables"]) == 18
     assert document["optimization"]["objective"] == ["decoupling", "body_response"]
+
+
+def test_python_dash_m_mountopt_runs_the_console_script_with_its_exit_codes(tmp_path):
+    """Where the console script is not on PATH: `python -m mountopt` is the same entry."""
+    import subprocess
+    import sys
+
+    def run(*args):
+        command = [sys.executable, "-m", "mountopt", *map(str, args)]
+        return subprocess.run(command, capture_output=True, text=True, cwd=tmp_path, timeout=120)
+
+    version = run("--version")
+    assert version.returncode == 0 and version.stdout.startswith("mountopt, version ")
+    missing = run("check", tmp_path / "none.yaml")
+    assert missing.returncode == 2 and "cannot read the problem file" in missing.stderr
+    assert "Traceback" not in missing.stderr
