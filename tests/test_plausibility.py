@@ -118,3 +118,39 @@ def test_gravity_typed_in_m_per_s2_is_warned_of_and_one_g_is_not():
     assert warning.startswith("load_cases.curb.gravity: [0, 0, -9.81] is 9.81 g")
     assert "typed in m/s^2" in warning
     assert gravity_warnings([0, 0, -3]) == []
+
+
+def test_a_unit_slip_that_first_breaks_the_bounds_still_gets_its_hint():
+    """Stiffnesses in N/m with an optimization block: the bounds (in N/mm) miss the file's
+    values, errors that hid the unit-slip hint, which the same file without the block gets."""
+    from builders import edited_oem
+
+    from mountopt.errors import InputError
+    from mountopt.schema.load import problem_from_document
+
+    def in_newtons_per_metre(document):
+        for mount in document["mounts"]:
+            if "stiffness" in mount:
+                mount["stiffness"] = [1000 * k for k in mount["stiffness"]]
+
+    with pytest.raises(InputError) as raised:
+        problem_from_document(yaml.safe_load(edited_oem(in_newtons_per_metre)))
+    messages = raised.value.messages
+    assert any("is below the file's value" in m for m in messages)
+    assert any("were the stiffnesses typed in another unit than N/mm" in m for m in messages)
+
+
+def test_a_rod_typed_in_metres_is_asked_about():
+    from mountopt.errors import InputError
+    from mountopt.schema.load import problem_from_document
+
+    document = yaml.safe_load((ROOT / "problems" / "nvh_150kg.yaml").read_text())
+    document["mounts"].append(
+        {
+            "name": "rod",
+            "connects": ["engine", "ground"],
+            "rod": {"ends": [[0.1, 0.0, 0.0], [0.3, 0.1, 0.0]], "stiffness": [100, 100]},
+        }
+    )
+    with pytest.raises(InputError, match=r"were the ends typed in metres \(they are read in mm\)"):
+        problem_from_document(document)

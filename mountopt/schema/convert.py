@@ -973,8 +973,9 @@ def problem_from_parsed(parsed: ProblemIn, source: str, document: Document | Non
     optimization, messages = _optimization(
         parsed, mounts, rods, bodies, variants, excitations, document, statics, tolerances
     )
-    if messages:
-        raise InputError(messages)
+    if messages:  # a unit slip often shows first as bounds that miss the file's values
+        powertrain = next(b for b in bodies if b.name == _powertrain(parsed, bodies))
+        raise InputError(messages + unit_slip_warnings(powertrain, mounts, rods))
     mount_indices = [i for i, entry in enumerate(parsed.mounts) if isinstance(entry, MountIn)]
     warnings = inertia_warnings + _static_warnings(parsed) + _tolerance_warnings(parsed)
     warnings += _infeasibility_warnings(optimization, variants, _powertrain(parsed, bodies))

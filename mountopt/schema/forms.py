@@ -226,6 +226,8 @@ def rod_of(rod: RodIn) -> tuple[Rod | None, Problems]:
             f"the ends are {length:g} mm apart, less than the {SHORTEST_ROD:g} mm a rod "
             "needs: its axis runs from end 1 to end 2"
         )
+        if 0 < length < SHORTEST_ROD:  # 0.22 mm: a rod of 220 mm typed in metres
+            message += "; were the ends typed in metres (they are read in mm)?"
         errors.append((("rod", "ends"), message))
     if min(rod.rod.stiffness) <= 0:
         message = (
