@@ -210,3 +210,27 @@ def test_f2_on_a_rigid_base_says_which_body_to_name(body, message):
         problem_from_document(document)
     document["optimization"]["objective"]["body_response"]["body"] = "engine"
     problem_from_document(document)
+
+
+def test_a_sweep_of_a_torque_rod_says_it_is_a_rod(tmp_path):
+    from conftest import run_cli
+
+    run = run_cli("sweep", _rods_only(tmp_path), "--mounts", "r0", "--out", tmp_path / "sweep")
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert "--mounts: 'r0' is a torque rod" in run.stderr and "unknown" not in run.stderr
+    assert not (tmp_path / "sweep").exists()
+
+
+def test_the_report_names_each_design_component_by_its_axis():
+    """report.md listed `mounts.left.stiffness[0]` where every other output says `.u`."""
+    from conftest import OEM
+
+    from mountopt.optimize import prepare, solve
+    from mountopt.output.optimization import design_rows
+    from mountopt.schema import load_problem
+
+    problem = load_problem(OEM)
+    rows = design_rows(solve(prepare(problem)), problem)
+    names = [row[0] for row in rows]
+    assert names[:3] == [f"mounts.left.position.{a}" for a in "xyz"]
+    assert "mounts.left.stiffness.u" in names and not any("[" in n for n in names)

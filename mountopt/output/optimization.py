@@ -455,7 +455,8 @@ def design_rows(solution: Solution, problem: Problem) -> list[list[str]]:
         for k, number in enumerate(values):
             rows.append(
                 [
-                    variable.path + ("" if len(values) == 1 else f"[{k}]"),
+                    variable.path
+                    + ("" if len(values) == 1 else "." + variable.parameters[k].rsplit(".", 1)[1]),
                     f"{variable.initial[k] * variable.to_file:.6g}",
                     f"{number:.6g}",
                     f"{variable.lower[k] * variable.to_file:.6g} .. "

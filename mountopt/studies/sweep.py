@@ -130,6 +130,15 @@ def stiffness_sweep(
     """Scales each chosen stiffness component by each factor, the others nominal; one task
     per component (on `executor`, default in this process)."""
     factors = check_factors(factors)
+    rods = [name for name in mounts or () if name in {r.name for r in problem.rods}]
+    if rods:
+        what = "is a torque rod" if len(rods) == 1 else "are torque rods"
+        raise InputError(
+            [
+                f"mounts: {', '.join(map(repr, rods))} {what}: a sweep scales mount stiffness "
+                "components along u, v, w, which a rod (stiff along its axis alone) has not"
+            ]
+        )
     mount_names = check_choices(
         "mounts",
         powertrain_mounts(problem) if mounts is None else mounts,
