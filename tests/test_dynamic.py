@@ -661,3 +661,21 @@ def test_the_light_track_damping_warning_gives_where_the_storage_stiffness_is_ne
         assert negative.max() == pytest.approx(pole, rel=1e-3)
     else:
         assert numbers == pytest.approx([negative.min(), negative.max()], rel=1e-3)
+
+
+def test_a_designed_stiffness_written_into_a_table_mount_comes_after_its_name():
+    """The table mount had no `stiffness` key: the write-back inserted it as the item's first
+    key (`- stiffness: ...` before `name: c`); it now goes after the first key, and the file
+    reads back to the written values with the table as it was."""
+    from mountopt.schema import write_design_values
+
+    text = write_design_values(TABLE_PROBLEM, {"mounts.c.stiffness": [120.0, 130.0, 250.0]}, "")
+    lines = text.splitlines()
+    named = lines.index("  - name: c")
+    assert lines[named + 1].strip() == "stiffness: [120, 130, 250]"
+    document = yaml.safe_load(text)
+    (c,) = [m for m in document["mounts"] if m["name"] == "c"]
+    original = yaml.safe_load(TABLE_PROBLEM)
+    (before,) = [m for m in original["mounts"] if m["name"] == "c"]
+    assert c["stiffness"] == [120.0, 130.0, 250.0] and c["dynamic"] == before["dynamic"]
+    problem_from_document(document)

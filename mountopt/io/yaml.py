@@ -197,9 +197,9 @@ def _insertion(mapping: yaml.MappingNode, key: str, value: Any) -> tuple[int, st
 
     In a flow mapping, right after its last value (whose end is exact in flow style), so that
     a trailing comma or a comment after it stays where it is; in an empty one, before the
-    brace. In a block mapping, as its first key: the start of the first key is exact, where
-    the end of a block mapping's last value is not (PyYAML ends a nested block at the next
-    token, which may belong to the next item).
+    brace. In a block mapping, as its second key (after the first, usually the item's `name`),
+    else its first: the start of a key is exact, where the end of a block mapping's last value
+    is not (PyYAML ends a nested block at the next token, which may belong to the next item).
     """
     if mapping.flow_style:
         if not mapping.value:
@@ -207,9 +207,9 @@ def _insertion(mapping: yaml.MappingNode, key: str, value: Any) -> tuple[int, st
         return mapping.value[-1][1].end_mark.index, f", {key}: {_render(value)}"
     if not mapping.value:
         raise ValueError("cannot insert into an empty block mapping")
-    first_key = mapping.value[0][0]
-    indent = " " * first_key.start_mark.column
-    return first_key.start_mark.index, f"{key}: {_render(value)}\n{indent}"
+    before = mapping.value[min(1, len(mapping.value) - 1)][0]
+    indent = " " * before.start_mark.column
+    return before.start_mark.index, f"{key}: {_render(value)}\n{indent}"
 
 
 def _edits(root: yaml.Node, path: Path, value: Any) -> list[tuple[int, int, str]]:
