@@ -437,24 +437,44 @@ mounts:
 """
 
 
-def test_two_modes_on_one_fixed_point_are_not_both_called_converged():
-    """An undamped hydraulic mount (c_e = 0): its pole let two iterations fall onto the same
-    eigenpair, and both were reported as converged modes (the same frequency and energy row,
-    the x mode missing). The second is now marked not converged, as `modes` says."""
-    from mountopt.analysis.modal import mac
+def test_a_mode_whose_iteration_fell_onto_another_takes_the_solution_no_mode_took():
+    """An undamped hydraulic mount (c_e = 0): its pole lets two iterations fall onto the same
+    eigenpair (once both were called converged, the x mode missing; then the second was
+    marked not converged). The lost mode now takes the solution of f = f_k(K'(f)) that the
+    scan found and no mode took: six distinct modes, each a fixed point of its own K'(f_j),
+    the x mode among them."""
+    from mountopt.analysis.modal import body_modes
 
-    system = build_system(problem_from_document(yaml.safe_load(UNDAMPED_FLUID)))
+    problem = problem_from_document(yaml.safe_load(UNDAMPED_FLUID))
+    system = build_system(problem)
     result = analyse(system)
-    frequencies, shapes, mass = result.frequencies_hz, result.shapes, system.matrices().mass
-    pairs = [
-        (i, j)
-        for i in range(len(frequencies))
-        for j in range(i + 1, len(frequencies))
-        if abs(frequencies[i] - frequencies[j]) < 1e-9 * frequencies[i]
-        and mac(mass, shapes[:, i], shapes[:, j : j + 1])[0] > 0.99
-    ]
-    assert pairs, "the trial's case: two modes on one eigenpair"
-    assert all(j in result.stiffness.unconverged for _, j in pairs)
+    assert result.stiffness.converged
+    mass = system.matrices().mass
+    for j, frequency in enumerate(result.frequencies_hz):
+        real, _ = system.stiffness_at([frequency])
+        values = np.linalg.eigvals(np.linalg.solve(mass, real[0])).real
+        assert np.min(np.abs(values - (TWO_PI * frequency) ** 2)) < 1e-8 * values.max()
+        others = np.delete(np.arange(len(result.frequencies_hz)), j)
+        likeness = (result.shapes[:, others].T @ mass @ result.shapes[:, j]) ** 2
+        assert likeness.max() < 0.99
+    assert {m.direction for m in body_modes(result, problem.powertrain)} == set(
+        ("x", "y", "z", "rx", "ry", "rz")
+    )
+
+
+def test_a_mode_lost_near_the_hydraulic_sets_fluid_resonance_is_found_again():
+    """At m1.w x0.9985 and m3.w x1.048 the hydraulic set's 27.86 Hz iteration falls onto
+    the 20.52 Hz mode; the scan finds 27.86 Hz unclaimed, and the lost mode takes it, as the
+    nominal design's iteration reaches 27.85 Hz by itself."""
+    system = build_system(_hydromount())
+    p = system.parameters.nominal.copy()
+    names = system.parameters.names
+    p[names.index("mounts.m1.stiffness.w")] *= 0.9985191
+    p[names.index("mounts.m3.stiffness.w")] *= 1.04807372
+    result = analyse(system, p)
+    assert result.stiffness.converged and not result.stiffness.other_solutions_hz
+    assert result.frequencies_hz[-1] == pytest.approx(27.8619, abs=1e-3)
+    assert result.frequencies_hz[-2] == pytest.approx(20.5222, abs=1e-3)
 
 
 def _frequency_dependent(source: str):
@@ -592,12 +612,13 @@ def test_a_monte_carlo_of_a_hydraulic_mount_takes_each_samples_own_fixed_points(
     assert band.pass_rate == pytest.approx(np.mean(inside), abs=1e-12)
 
 
-def test_a_sobol_study_of_frequency_dependent_mounts_runs_where_its_fixed_points_are_found():
-    """The table mount's box: every run's fixed points converge, and the indices say the
-    table mount's stiffness drives the modes it carries most (ST well above 0) while the
-    constant mount's lateral stiffness leaves the vertical mode alone. Near the hydraulic
-    mount's fluid resonance some runs lose a mode (as `modes` reports of such a design), and
-    the study says how many instead of estimating from a broken scheme."""
+def test_a_sobol_study_of_frequency_dependent_mounts_runs_on_their_fixed_points(monkeypatch):
+    """The table mount's box: the table mount's stiffness drives the modes it carries most
+    (ST well above 0) while the constant mount's lateral stiffness leaves the vertical mode
+    alone. The hydraulic set over the file's wide bounds: every run's modes are found (the
+    lost ones recovered from the scan), and the indices are numbers. Where a run still lost a
+    mode, the study says how many instead of estimating from an incomplete scheme."""
+    from mountopt.studies import sensitivity
     from mountopt.studies.sensitivity import sobol_sensitivity
 
     table = problem_from_document(yaml.safe_load(TABLE_PROBLEM))
@@ -607,8 +628,18 @@ def test_a_sobol_study_of_frequency_dependent_mounts_runs_where_its_fixed_points
     total = result.total["frequency_z"]
     assert total[names.index("mounts.c.stiffness.w")] > 0.2
     assert total[names.index("mounts.a.stiffness.u")] < 0.05
-    with pytest.raises(InputError, match=r"model runs a mode's fixed point f = f\(K'\(f\)\) "):
-        sobol_sensitivity(_hydromount(), samples=8)
+    hydraulic = sobol_sensitivity(_hydromount(), samples=8)
+    assert all(np.all(np.isfinite(v)) for v in hydraulic.total.values())
+    batched = sensitivity._batched
+
+    def one_lost(*args):
+        directions, frequencies, rates = batched(*args)
+        frequencies[3, 0] = np.nan
+        return directions, frequencies, rates
+
+    monkeypatch.setattr(sensitivity, "_batched", one_lost)
+    with pytest.raises(InputError, match=r"in 1 of \d+ model runs a mode's fixed point"):
+        sobol_sensitivity(table, samples=8)
 
 
 def test_the_roll_mode_of_a_frequency_dependent_system_is_one_of_its_modes():

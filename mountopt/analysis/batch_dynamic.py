@@ -7,11 +7,12 @@ running (the system's own expression graph, run instruction by instruction on ar
 `batch_matrices` runs M and K), solves the stacked eigenproblems, and takes for each pair the
 eigenpair of the highest MAC with its last shape; plain steps, secant steps where they
 contract by less than half, the same tolerance and step limit. With `modal_frequency_hz`,
-K'(X) for every mode, one stacked eigen-solve. (The scan for further solutions of
-`f = f(K'(f))`, which `modes` reports, is not run here.)
+K'(X) for every mode, one stacked eigen-solve.
 
-A mode that has not converged, or whose fixed point another mode of its design took first,
-gets NaN for its frequency and energy: a check there fails, and the caller can count it.
+A design where a mode has not converged, or fell onto another mode's fixed point, is analysed
+again alone (`own_frequency_modes`: the scan for further solutions of `f = f(K'(f))`, which
+gives a lost mode the solution no mode took). A mode still not found gets NaN for its
+frequency and energy: a check there fails, and the caller can count it.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import numpy as np
 
 from ..instructions import batch_evaluate, instructions
 from ..model import System
-from .dynamic_modes import MAX_ITERATIONS, SLOW, TOLERANCE
+from .dynamic_modes import MAX_ITERATIONS, SLOW, TOLERANCE, own_frequency_modes
 
 TWO_PI = 2 * np.pi
 SAME_SHAPE_MAC = 0.99  # as `_taken_twice`
@@ -71,6 +72,11 @@ def batch_dynamic_modes(
     frequencies = np.take_along_axis(frequencies, order, axis=1)
     shapes = np.take_along_axis(shapes, order[:, :, None], axis=1).transpose(0, 2, 1)
     done = np.take_along_axis(done, order, axis=1)
+    for s in np.flatnonzero(~done.all(axis=1)):  # rare: the scan and recovery of one design
+        alone = own_frequency_modes(system, parameters[s])
+        frequencies[s], shapes[s] = _frequencies(alone.eigenvalues), alone.shapes
+        done[s] = True
+        done[s, list(alone.evaluation.unconverged)] = False
     frequencies[~done] = np.nan
     shapes[np.broadcast_to(~done[:, None, :], shapes.shape)] = np.nan
     return frequencies, shapes

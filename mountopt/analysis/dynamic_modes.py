@@ -206,8 +206,9 @@ def own_frequency_modes(
         )
     state = _iterate(system, p, mass, inverse, f, shapes)
     state.done &= ~_taken_twice(mass, state)
-    order = np.argsort(state.image, kind="stable")
     others = other_solutions(system, p, inverse, state.image, state.curve)
+    others = _recover(system, p, mass, inverse, state, shapes.copy(), others)
+    order = np.argsort(state.image, kind="stable")
     evaluation = StiffnessEvaluation(
         method=StiffnessAt.OWN_FREQUENCY,
         iterations=int(state.steps.max()),
@@ -217,6 +218,41 @@ def own_frequency_modes(
         other_solutions_hz=others,
     )
     return DynamicModes((2 * np.pi * state.image[order]) ** 2, state.shapes[:, order], evaluation)
+
+
+def _recover(
+    system: System,
+    p: np.ndarray,
+    mass: np.ndarray,
+    inverse: np.ndarray,
+    state: _Iteration,
+    starts: np.ndarray,
+    others: tuple[float, ...],
+) -> tuple[float, ...]:
+    """Modes whose iteration did not converge, or fell onto another mode's fixed point, take
+    a solution of `f = f_k(K'(f))` that the scan found and no mode took: each lost mode (in
+    turn) the one whose eigenvector there is most like its own starting shape (MAC). A fixed
+    point is a mode wherever the iteration that reaches it starts. Returns the solutions left
+    over."""
+    remaining = list(others)
+    for j in np.flatnonzero(~state.done):
+        if not remaining:
+            break
+        candidates = []
+        for root in remaining:
+            real, _ = system.stiffness_at([root], p)
+            values, stack = _eigen_stack(inverse, real)
+            k = int(np.argmin(np.abs(_frequencies(values[0]) - root)))
+            shape = stack[0][:, k]
+            likeness = float((starts[:, j] @ mass @ shape) ** 2)  # both mass-normalized
+            candidates.append((likeness, root, k, shape, float(_frequencies(values[0])[k])))
+        likeness, root, k, shape, image = max(candidates, key=lambda c: c[0])
+        state.f[j], state.image[j], state.shapes[:, j], state.curve[j] = root, image, shape, k
+        state.residual[j] = abs(image - root)
+        state.done[j] = state.residual[j] <= TOLERANCE * max(1.0, root)
+        if state.done[j]:
+            remaining.remove(root)
+    return tuple(remaining)
 
 
 def _fluid_resonances(system: System, p: np.ndarray) -> list[float]:
