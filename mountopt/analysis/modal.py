@@ -372,7 +372,8 @@ def batch_body_modes(
     # A design with a mode not found (a fixed point that did not converge: NaN) could give
     # any of its directions to the wrong mode: all of its are NaN.
     lost = np.isnan(batch.frequencies_hz).any(axis=1)
-    energy = np.where(lost[:, None, None], 0.0, batch.energy[:, rows, :])  # (N, k, n modes)
+    energy = batch.energy[:, rows, :]  # (N, k DOFs, n modes), a copy
+    energy[lost] = 0.0
     modes = np.argmax(energy, axis=2)  # (N, k)
     ordered = np.sort(modes, axis=1)
     for s in np.flatnonzero(np.any(ordered[:, 1:] == ordered[:, :-1], axis=1)):
