@@ -497,8 +497,8 @@ def histogram_chart(
     nominal value (dashed) and the limits within view (red) marked."""
     figure, axes = _grid(len(panels), 3, (14, 3.3 * -(-len(panels) // 3)))
     for ax, panel in zip(axes, panels, strict=False):
-        low = min(float(panel.values.min()), panel.nominal)
-        high = max(float(panel.values.max()), panel.nominal)
+        shown = np.append(panel.values, panel.nominal)  # no samples: the nominal alone
+        low, high = float(shown.min()), float(shown.max())
         pad = 0.3 * (high - low) or 0.05 * max(abs(high), 1.0)
         view = (low - pad, high + pad)
         ax.hist(panel.values, bins=60, color="#9bb7d4", edgecolor="#1f4e79", linewidth=0.3)

@@ -16,6 +16,15 @@ from .tables import optional, text_table
 KEYS = tuple(f"p{p:02d}" for p in PERCENTILES)  # p01, p50, p99
 
 
+def _found(value: float) -> float | None:
+    """None where no sample had its modes found (every fixed point lost: NaN)."""
+    return float(value) if np.isfinite(value) else None
+
+
+def _percentiles(values: tuple[float, ...]) -> dict:
+    return {key: _found(v) for key, v in zip(KEYS, values, strict=True)}
+
+
 def sample_document(worst: Worst, tolerances: ToleranceSet, source: str) -> dict:
     """A sample as the built part: each stiffness as a factor of its design value, each
     position as an offset (mm)."""
@@ -37,7 +46,7 @@ def _worst_document(rates: Rates, tolerances: ToleranceSet, source: str) -> dict
         return None
     return {
         "criterion": worst.criterion,
-        "margin": worst.margin,
+        "margin": _found(worst.margin),
         "sample": sample_document(worst, tolerances, source),
     }
 
@@ -73,8 +82,8 @@ def robustness_document(result: Robustness) -> dict:
         "modes": [
             {
                 "direction": m.direction,
-                "frequency_hz": dict(zip(KEYS, m.frequency_hz, strict=True)),
-                "decoupling": dict(zip(KEYS, m.decoupling, strict=True)),
+                "frequency_hz": _percentiles(m.frequency_hz),
+                "decoupling": _percentiles(m.decoupling),
             }
             for m in result.modes
         ],
@@ -103,7 +112,7 @@ def _rate_rows(rates: Rates) -> list[list[str]]:
             c.label,
             f"{optional(c.nominal_margin, '.4g')} {c.unit}".rstrip(),
             _percent(c.pass_rate),
-            f"{c.worst.margin:.4g} {c.unit}".rstrip(),
+            f"{optional(_found(c.worst.margin), '.4g')} {c.unit}".rstrip(),
             str(c.worst.index),
         ]
         for c in rates.criteria
@@ -168,16 +177,16 @@ def format_robustness(result: Robustness) -> str:
         lines += [
             "",
             f"worst {name} of {label} ({which}): {name} {worst.index} (counted from 0, as in "
-            f"the JSON), margin {worst.margin:.4g}",
+            f"the JSON), margin {optional(_found(worst.margin), '.4g')}",
             "  " + _deviations(worst, tolerances),
         ]
     spread = [
         [
             m.direction,
             f"{m.nominal_hz:.4f}",
-            *(f"{v:.4f}" for v in m.frequency_hz),
+            *(optional(_found(v), ".4f") for v in m.frequency_hz),
             f"{100 * m.nominal_rate:.2f}",
-            *(f"{100 * v:.2f}" for v in m.decoupling),
+            *(optional(_found(v), ".2f", 100) for v in m.decoupling),
         ]
         for m in result.modes
     ]
@@ -219,12 +228,12 @@ def _panels(result: Robustness) -> tuple[list, list]:
             edges.append((low, high))
         values = frequencies[:, j]
         title = f"mode {mode.direction}"
-        if edges:
+        if edges and len(values):
             title += f": {100 * _outside(values, edges):.1f} % outside"
         frequency.append(plots.HistogramPanel(title, values, mode.nominal_hz, tuple(limits)))
         least = result.minimum_rates.get(mode.direction)
         title = f"mode {mode.direction}"
-        if least is not None:
+        if least is not None and len(rates):
             title += f": {100 * _outside(rates[:, j], [(least, np.inf)]):.1f} % below"
         rate.append(
             plots.HistogramPanel(
@@ -242,7 +251,13 @@ def robustness_rows(result: Robustness) -> tuple[list[str], list[list]]:
     header += [f"frequency_{k}_hz" for k in KEYS] + ["decoupling_nominal"]
     header += [f"decoupling_{k}" for k in KEYS]
     rows = [
-        [m.direction, m.nominal_hz, *m.frequency_hz, m.nominal_rate, *m.decoupling]
+        [
+            m.direction,
+            m.nominal_hz,
+            *_percentiles(m.frequency_hz).values(),
+            m.nominal_rate,
+            *_percentiles(m.decoupling).values(),
+        ]
         for m in result.modes
     ]
     return header, rows

@@ -1,0 +1,48 @@
+"""Defects found by trying today's additions (batched fixed points, held variables, the
+write-back, ...) as a user and as a reviewer."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import yaml
+
+from mountopt.schema import problem_from_document
+
+UNDAMPED = """
+name: an undamped hydraulic mount, every sample losing a mode
+bodies:
+  engine: {mass: 150, cg: [0, 0, 0], inertia: {tensor: [[6, 0.2, 0], [0.2, 4, 0], [0, 0, 5]]}}
+mounts:
+  - {name: left, connects: [engine, ground], position: [0, -350, 150], stiffness: [100, 150, 200],
+     loss_factor: 0.1}
+  - {name: right, connects: [engine, ground], position: [0, 350, 150], stiffness: [100, 150, 200],
+     loss_factor: 0.1, hydraulic: {axis: w, k_f: 436.95, m_e: 62.8, c_e: 0}}
+  - {name: rear, connects: [engine, ground], position: [300, 0, -100], stiffness: [100, 150, 200],
+     loss_factor: 0.1}
+optimization:
+  variables:
+    - {path: mounts.left.stiffness, lower: [50, 50, 100], upper: [200, 300, 400]}
+  constraints: {frequency_band_hz: [3, 40], min_separation_hz: 0.5}
+tolerances: {stiffness_percent: 1}
+"""
+
+
+def test_a_monte_carlo_where_every_sample_lost_a_mode_writes_null_not_nan(tmp_path):
+    """The design's own fixed point does not converge (two modes on one eigenpair), so no
+    sample has its modes found: the percentiles and the worst margin do not exist. They were
+    NaN, and writing robustness.json raised (allow_nan=False), then the histograms of no
+    samples did: a traceback and nothing written."""
+    from mountopt.output.robustness import format_robustness, write_robustness
+    from mountopt.studies.robustness import robustness
+
+    result = robustness(problem_from_document(yaml.safe_load(UNDAMPED)), samples=20)
+    assert result.unconverged == 20
+    write_robustness(result, tmp_path)
+    document = json.loads((tmp_path / "robustness.json").read_text())
+    assert document["worst"]["margin"] is None
+    assert all(v is None for m in document["modes"] for v in m["frequency_hz"].values())
+    assert "nan" not in (tmp_path / "robustness.csv").read_text()
+    assert "nan" not in format_robustness(result)
+    assert np.isnan(result.frequencies_hz).all()
