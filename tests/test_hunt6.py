@@ -46,3 +46,22 @@ def test_a_monte_carlo_where_every_sample_lost_a_mode_writes_null_not_nan(tmp_pa
     assert "nan" not in (tmp_path / "robustness.csv").read_text()
     assert "nan" not in format_robustness(result)
     assert np.isnan(result.frequencies_hz).all()
+
+
+def test_the_search_takes_no_start_at_a_screened_design_whose_modes_were_lost():
+    """The batched fixed points give NaN where a mode was lost; such a design's sorted NaNs
+    made the mode order (0, 1, ..., m-1), an order class of its own that each round of
+    `distinct_starts` visited: a start at a design the screening could not score."""
+    from mountopt.optimize.multistart import Screening, distinct_starts
+
+    rng = np.random.default_rng(0)
+    designs = rng.uniform(0, 1, (40, 3))
+    orders = np.tile([1, 0, 2], (40, 1))
+    violation = np.zeros(40)
+    lost = np.arange(40) % 4 == 0
+    orders[lost] = [0, 1, 2]  # np.argsort of a row of NaN
+    violation[lost] = np.nan
+    screening = Screening(designs, orders, rng.uniform(0, 1, 40), violation)
+    starts = distinct_starts(screening, designs[1], np.array([1, 0, 2]), 12)
+    assert len(starts) == 12
+    assert not any(lost[i] for i in starts)

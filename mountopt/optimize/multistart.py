@@ -272,7 +272,10 @@ def distinct_starts(
         return []
     designs, scale = screening.designs, np.sqrt(screening.designs.shape[1])
     members: dict[bytes, list[int]] = {}
-    for index in np.argsort(screening.score, kind="stable"):
+    score = screening.score
+    # A design whose fixed point was lost (NaN) has no mode order: its sorted NaNs would
+    # form an order of their own, visited every round.
+    for index in np.argsort(score, kind="stable")[: int(np.isfinite(score).sum())]:
         members.setdefault(screening.orders[index].tobytes(), []).append(int(index))
     taken: dict[bytes, list[np.ndarray]] = {key: [] for key in members}
     taken.setdefault(initial_order.tobytes(), []).append(initial)
