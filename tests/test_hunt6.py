@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 import yaml
 
 from mountopt.schema import problem_from_document
@@ -65,3 +66,42 @@ def test_the_search_takes_no_start_at_a_screened_design_whose_modes_were_lost():
     starts = distinct_starts(screening, designs[1], np.array([1, 0, 2]), 12)
     assert len(starts) == 12
     assert not any(lost[i] for i in starts)
+
+
+TABLE_AT_12_HZ = """
+name: a table mount, modes at 12 Hz
+powertrain: {body: engine, crank_axis: [0, 1, 0]}
+modal_frequency_hz: 12
+bodies:
+  engine: {mass: 150, cg: [0, 0, 0], inertia: {xx: 8, yy: 4, zz: 7}}
+mounts:
+  - {name: a, connects: [engine, ground], position: [300, 300, 100], stiffness: [100, 100, 200]}
+  - {name: b, connects: [engine, ground], position: [300, -300, 100], stiffness: [100, 100, 200]}
+  - name: c
+    connects: [engine, ground]
+    position: [-300, 0, -100]
+    dynamic:
+      frequency_hz: [1, 10, 30, 100]
+      stiffness: [[100, 100, 200], [110, 110, 225], [118, 118, 240], [125, 125, 255]]
+      loss_factor: [0.08, 0.10, 0.12, 0.14]
+"""
+
+
+def test_tra_with_modal_frequency_hz_says_the_modes_take_that_frequency():
+    """The roll mode is one of K'(12 Hz)'s modes (as `modes` gives them): tra said 'the modes at
+    their own frequencies'. Its frequency is the eigenfrequency of K'(12 Hz) of the highest
+    MAC with the rotation about the TRA."""
+    from mountopt.analysis.modal import mac
+    from mountopt.analysis.tra import analyse_tra, tra_shape
+    from mountopt.model import build_system
+    from mountopt.output.statics import format_tra
+
+    system = build_system(problem_from_document(yaml.safe_load(TABLE_AT_12_HZ)))
+    result = analyse_tra(system)
+    line = format_tra(result).splitlines()[-1]
+    assert "own frequencies" not in line and "12 Hz" in line
+    mass = system.matrices().mass
+    inverse = np.linalg.inv(np.linalg.cholesky(mass))
+    values, vectors = np.linalg.eigh(inverse @ system.stiffness_at([12.0])[0][0] @ inverse.T)
+    roll = int(np.argmax(mac(mass, tra_shape(result.tra), inverse.T @ vectors)))
+    assert result.roll_frequency_hz == pytest.approx(np.sqrt(values[roll]) / (2 * np.pi), 1e-12)

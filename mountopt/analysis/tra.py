@@ -21,13 +21,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import InputError
 from ..model import System
 from ..problem import DIRECTIONS, Problem
+from .dynamic_modes import StiffnessAt, StiffnessEvaluation
 from .modal import analyse, mac, require_held
 
 CRANK_AXIS_FIELD = "powertrain.crank_axis"
@@ -141,7 +142,12 @@ class TraResult:
     roll_mode: int  # 0-based, in the variant's frequency order
     roll_frequency_hz: float
     tra_purity: float
-    frequency_dependent: bool = False  # the modes at their own f; the residual's K quasi-static
+    stiffness: StiffnessEvaluation = field(default_factory=StiffnessEvaluation)  # the modes'
+
+    @property
+    def frequency_dependent(self) -> bool:
+        """The modes take K'(f) (the residual's K is the quasi-static one)."""
+        return self.stiffness.method is not StiffnessAt.CONSTANT
 
     @property
     def angle_deg(self) -> float:
@@ -188,5 +194,5 @@ def analyse_tra(system: System, p: np.ndarray | None = None) -> TraResult:
         roll_mode=roll,
         roll_frequency_hz=float(modal.frequencies_hz[roll]),
         tra_purity=float(purities[roll]),
-        frequency_dependent=system.frequency_dependent,
+        stiffness=modal.stiffness,
     )

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.dynamic_modes import StiffnessAt
 from ..analysis.static import CaseResult, StaticResult
 from ..analysis.tra import TraResult, analyse_tra
 from ..errors import InputError
@@ -181,6 +182,15 @@ def _vector(values) -> str:
     return "[" + ", ".join(f"{v:.4f}" for v in values) + "]"
 
 
+def _modes_at(result: TraResult) -> str:
+    stiffness = result.stiffness
+    if stiffness.method is StiffnessAt.FIXED_FREQUENCY:
+        return f"K'(f) at {stiffness.frequency_hz:g} Hz for every mode, modal_frequency_hz"
+    if result.roll_mode in stiffness.unconverged:
+        return "at their own frequencies; this one's fixed point NOT CONVERGED, its last value"
+    return "at their own frequencies"
+
+
 def format_tra(result: TraResult) -> str:
     point = ", ".join(f"{v:.1f}" for v in _millimetres(result.etra_point))
     lines = [
@@ -200,7 +210,7 @@ def format_tra(result: TraResult) -> str:
     ]
     if result.frequency_dependent:
         lines[-2] += " (K: the elements' quasi-static stiffness)"
-        lines[-1] += " (the modes at their own frequencies, as `modes` gives them)"
+        lines[-1] += f" (the modes as `modes` gives them: {_modes_at(result)})"
     return "\n".join(lines) + "\n"
 
 
