@@ -105,3 +105,21 @@ def test_tra_with_modal_frequency_hz_says_the_modes_take_that_frequency():
     values, vectors = np.linalg.eigh(inverse @ system.stiffness_at([12.0])[0][0] @ inverse.T)
     roll = int(np.argmax(mac(mass, tra_shape(result.tra), inverse.T @ vectors)))
     assert result.roll_frequency_hz == pytest.approx(np.sqrt(values[roll]) / (2 * np.pi), 1e-12)
+
+
+def test_one_designed_axis_of_a_table_mount_keeps_the_table_s_row_on_the_others():
+    """`mounts.c.stiffness.w` designed on a table mount whose file gives no `stiffness`: the
+    write-back inserted `stiffness: [0, 0, w]` (the zeros of a left-out rotational
+    stiffness), so optimized.yaml had no u, v stiffness at all. The others are the default,
+    the table's first row, and the file reads back to the design."""
+    from mountopt.model import build_system
+    from mountopt.schema.load import write_design_values
+
+    text = TABLE_AT_12_HZ.replace("modal_frequency_hz: 12\n", "")
+    written = write_design_values(text, {"mounts.c.stiffness.w": 250.0}, "")
+    entry = yaml.safe_load(written)["mounts"][2]
+    assert entry["stiffness"] == [100, 100, 250]
+    system = build_system(problem_from_document(yaml.safe_load(written)))
+    index = system.parameters.index
+    values = [system.parameters.nominal[index(f"mounts.c.stiffness.{a}")] for a in "uvw"]
+    assert values == pytest.approx([1e5, 1e5, 2.5e5], rel=1e-12)  # N/m

@@ -96,9 +96,20 @@ def write_design_values(text: str, values: dict[str, float | list[float]], heade
         elif field in entry:
             names = DESIGN_COMPONENTS[field]
             edits.update({(*node, field, names.index(c)): v for c, v in given.items()})
-        else:  # a field the file leaves at its default (rotational_stiffness: zeros)
-            edits[(*node, field)] = [given.get(c, 0.0) for c in DESIGN_COMPONENTS[field]]
+        else:  # a field the file leaves at its default
+            default = _default_components(entry, field)
+            edits[(*node, field)] = [given.get(c, d) for c, d in default.items()]
     return set_values(text, edits, header)
+
+
+def _default_components(entry: dict, field: str) -> dict[str, float]:
+    """The values of a field the file leaves out, by component: a table mount's `stiffness`
+    is its table's first row (in the file's units, as written), `rotational_stiffness` zeros."""
+    names = DESIGN_COMPONENTS[field]
+    table = entry.get("dynamic")
+    if field == "stiffness" and isinstance(table, dict):
+        return dict(zip(names, table["stiffness"][0], strict=True))
+    return dict.fromkeys(names, 0.0)
 
 
 def _orientation_edits(raw: Any, node: tuple, given: dict[str, float]) -> dict[tuple, Any]:
