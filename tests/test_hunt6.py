@@ -123,3 +123,33 @@ def test_one_designed_axis_of_a_table_mount_keeps_the_table_s_row_on_the_others(
     index = system.parameters.index
     values = [system.parameters.nominal[index(f"mounts.c.stiffness.{a}")] for a in "uvw"]
     assert values == pytest.approx([1e5, 1e5, 2.5e5], rel=1e-12)  # N/m
+
+
+def test_corners_whose_fixed_points_were_lost_are_counted_as_corners():
+    """The hydraulic set at +-10 %: some corners lose a mode, as some samples do. The count
+    was taken of the Monte Carlo's samples alone (the corners' unreported), and of the corners
+    where there was no Monte Carlo, printed as 'sample(s)' beside `samples: 0` in the JSON.
+    Each set now counts its own, checked against the one-design analysis of each corner."""
+    from conftest import ROOT
+
+    from mountopt.analysis.modal import analyse
+    from mountopt.output.robustness import format_robustness, robustness_document
+    from mountopt.studies.robustness import CORNER_STREAM, design_vector, robustness, study_setup
+    from mountopt.tolerances import corner_deviations, corners, tolerance_set
+
+    document = yaml.safe_load((ROOT / "problems" / "nvhteam_140kg_hydromount.yaml").read_text())
+    document["tolerances"] = {"stiffness_percent": 10}
+    problem = problem_from_document(document)
+    result = robustness(problem, samples=0, with_corners=True)
+    design = design_vector(problem, None)[0]
+    setup = study_setup(problem, design)
+    tolerances = tolerance_set(setup.system, problem.tolerances, setup.space.written)
+    box = corners(len(tolerances), np.random.default_rng([0, CORNER_STREAM]))
+    rows = tolerances.parameters_at(design, corner_deviations(box.codes, len(tolerances)))
+    lost = sum(not analyse(setup.system, p).stiffness.converged for p in rows)
+    assert lost > 0 and len(rows) == result.corners.samples
+    assert result.corners.unconverged == lost
+    report = robustness_document(result)
+    assert report["unconverged_samples"] == 0 and report["corners"]["unconverged"] == lost
+    assert f"at {lost} corner(s)" in format_robustness(result)
+    assert "sample(s) a tracked mode" not in format_robustness(result)

@@ -56,6 +56,7 @@ def _rates_document(rates: Rates, tolerances: ToleranceSet, source: str) -> dict
         "pass_rate": rates.pass_rate,
         "criteria": {c.key: c.pass_rate for c in rates.criteria},
         "worst": _worst_document(rates, tolerances, source),
+        "unconverged": rates.unconverged,
     }
 
 
@@ -89,7 +90,7 @@ def robustness_document(result: Robustness) -> dict:
         ],
         "corners": None,
         "left_out": dict(result.left_out),
-        "unconverged_samples": result.unconverged,
+        "unconverged_samples": 0 if monte is None else monte.unconverged,
     }
     if monte is not None and monte.predicted is not None:
         document["predicted_pass_rate"] = monte.predicted
@@ -149,9 +150,9 @@ def format_robustness(result: Robustness) -> str:
         ]
         if monte.predicted is not None:
             lines.append(f"predicted by the first-order model: {_percent(monte.predicted)}")
-    if result.unconverged:
+    if monte is not None and monte.unconverged:
         lines.append(
-            f"in {result.unconverged} sample(s) a tracked mode's fixed point f = f(K'(f)) did "
+            f"in {monte.unconverged} sample(s) a tracked mode's fixed point f = f(K'(f)) did "
             "not converge: counted as failing every constraint, left out of the percentiles"
         )
     if result.corners is not None:
@@ -164,6 +165,12 @@ def format_robustness(result: Robustness) -> str:
         )
         lines += ["", f"Corners of the tolerance box: {which}", ""]
         lines.append(text_table([*header[:-1], "worst corner"], _rate_rows(corners)))
+        if corners.unconverged:
+            lines.append(
+                f"at {corners.unconverged} corner(s) a tracked mode's fixed point f = f(K'(f)) "
+                "did not converge: counted as failing every constraint"
+                + ("" if monte else ", left out of the percentiles")
+            )
     for key, reason in result.left_out:
         lines.append(f"left out: {key}: {reason}")
     for name, rates in (("sample", monte), ("corner", result.corners)):

@@ -176,6 +176,7 @@ class Rates:
     pass_rate: float  # every covered constraint at once
     criteria: tuple[CriterionRate, ...]
     predicted: float | None = None  # the first-order model's pass rate, where one was given
+    unconverged: int = 0  # of these samples, those where a tracked mode's fixed point was lost
 
     @property
     def worst(self) -> Worst | None:
@@ -213,7 +214,7 @@ class Robustness:
     frequencies_hz: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     rates: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     executor: str = "in this process"
-    unconverged: int = 0  # samples (and corners) where a tracked mode's fixed point was not found
+    unconverged: int = 0  # of the samples in frequencies_hz, those whose fixed points were lost
 
     @property
     def directions(self) -> tuple[str, ...]:
@@ -243,7 +244,8 @@ def _rates(
     predicted = None
     if linear:
         predicted = float(np.concatenate([c.linear for c in chunks]).mean())
-    return Rates(count, float(every.mean()) if count else 0.0, tuple(rows), predicted)
+    lost = sum(int(np.isnan(c.frequencies_hz).any(axis=1).sum()) for c in chunks)
+    return Rates(count, float(every.mean()) if count else 0.0, tuple(rows), predicted, lost)
 
 
 def _offsets(chunks: list[Chunk]) -> np.ndarray:
