@@ -8,26 +8,20 @@ import json
 import numpy as np
 import pytest
 import yaml
+from test_dynamic import TABLE_PROBLEM, UNDAMPED_FLUID
 
 from mountopt.schema import problem_from_document
 
-UNDAMPED = """
-name: an undamped hydraulic mount, every sample losing a mode
-bodies:
-  engine: {mass: 150, cg: [0, 0, 0], inertia: {tensor: [[6, 0.2, 0], [0.2, 4, 0], [0, 0, 5]]}}
-mounts:
-  - {name: left, connects: [engine, ground], position: [0, -350, 150], stiffness: [100, 150, 200],
-     loss_factor: 0.1}
-  - {name: right, connects: [engine, ground], position: [0, 350, 150], stiffness: [100, 150, 200],
-     loss_factor: 0.1, hydraulic: {axis: w, k_f: 436.95, m_e: 62.8, c_e: 0}}
-  - {name: rear, connects: [engine, ground], position: [300, 0, -100], stiffness: [100, 150, 200],
-     loss_factor: 0.1}
-optimization:
+# test_dynamic's undamped fluid, whose design loses a mode, with a box and tolerances
+UNDAMPED = (
+    UNDAMPED_FLUID
+    + """optimization:
   variables:
     - {path: mounts.left.stiffness, lower: [50, 50, 100], upper: [200, 300, 400]}
   constraints: {frequency_band_hz: [3, 40], min_separation_hz: 0.5}
 tolerances: {stiffness_percent: 1}
 """
+)
 
 
 def test_a_monte_carlo_where_every_sample_lost_a_mode_writes_null_not_nan(tmp_path):
@@ -68,25 +62,6 @@ def test_the_search_takes_no_start_at_a_screened_design_whose_modes_were_lost():
     assert not any(lost[i] for i in starts)
 
 
-TABLE_AT_12_HZ = """
-name: a table mount, modes at 12 Hz
-powertrain: {body: engine, crank_axis: [0, 1, 0]}
-modal_frequency_hz: 12
-bodies:
-  engine: {mass: 150, cg: [0, 0, 0], inertia: {xx: 8, yy: 4, zz: 7}}
-mounts:
-  - {name: a, connects: [engine, ground], position: [300, 300, 100], stiffness: [100, 100, 200]}
-  - {name: b, connects: [engine, ground], position: [300, -300, 100], stiffness: [100, 100, 200]}
-  - name: c
-    connects: [engine, ground]
-    position: [-300, 0, -100]
-    dynamic:
-      frequency_hz: [1, 10, 30, 100]
-      stiffness: [[100, 100, 200], [110, 110, 225], [118, 118, 240], [125, 125, 255]]
-      loss_factor: [0.08, 0.10, 0.12, 0.14]
-"""
-
-
 def test_tra_with_modal_frequency_hz_says_the_modes_take_that_frequency():
     """The roll mode is one of K'(12 Hz)'s modes (as `modes` gives them): tra said 'the modes at
     their own frequencies'. Its frequency is the eigenfrequency of K'(12 Hz) of the highest
@@ -96,7 +71,9 @@ def test_tra_with_modal_frequency_hz_says_the_modes_take_that_frequency():
     from mountopt.model import build_system
     from mountopt.output.statics import format_tra
 
-    system = build_system(problem_from_document(yaml.safe_load(TABLE_AT_12_HZ)))
+    document = yaml.safe_load(TABLE_PROBLEM)
+    document |= {"powertrain": {"body": "engine", "crank_axis": [0, 1, 0]}}
+    system = build_system(problem_from_document(document | {"modal_frequency_hz": 12}))
     result = analyse_tra(system)
     line = format_tra(result).splitlines()[-1]
     assert "own frequencies" not in line and "12 Hz" in line
@@ -115,8 +92,7 @@ def test_one_designed_axis_of_a_table_mount_keeps_the_table_s_row_on_the_others(
     from mountopt.model import build_system
     from mountopt.schema.load import write_design_values
 
-    text = TABLE_AT_12_HZ.replace("modal_frequency_hz: 12\n", "")
-    written = write_design_values(text, {"mounts.c.stiffness.w": 250.0}, "")
+    written = write_design_values(TABLE_PROBLEM, {"mounts.c.stiffness.w": 250.0}, "")
     entry = yaml.safe_load(written)["mounts"][2]
     assert entry["stiffness"] == [100, 100, 250]
     system = build_system(problem_from_document(yaml.safe_load(written)))
