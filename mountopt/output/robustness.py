@@ -16,6 +16,15 @@ from .tables import optional, text_table
 KEYS = tuple(f"p{p:02d}" for p in PERCENTILES)  # p01, p50, p99
 
 
+def _found(value: float) -> float | None:
+    """None where no sample had its modes found (every fixed point lost: NaN)."""
+    return float(value) if np.isfinite(value) else None
+
+
+def _percentiles(values: tuple[float, ...]) -> dict:
+    return {key: _found(v) for key, v in zip(KEYS, values, strict=True)}
+
+
 def sample_document(worst: Worst, tolerances: ToleranceSet, source: str) -> dict:
     """A sample as the built part: each stiffness as a factor of its design value, each
     position as an offset (mm)."""
@@ -37,7 +46,7 @@ def _worst_document(rates: Rates, tolerances: ToleranceSet, source: str) -> dict
         return None
     return {
         "criterion": worst.criterion,
-        "margin": worst.margin,
+        "margin": _found(worst.margin),
         "sample": sample_document(worst, tolerances, source),
     }
 
@@ -47,6 +56,7 @@ def _rates_document(rates: Rates, tolerances: ToleranceSet, source: str) -> dict
         "pass_rate": rates.pass_rate,
         "criteria": {c.key: c.pass_rate for c in rates.criteria},
         "worst": _worst_document(rates, tolerances, source),
+        "unconverged": rates.unconverged,
     }
 
 
@@ -73,14 +83,14 @@ def robustness_document(result: Robustness) -> dict:
         "modes": [
             {
                 "direction": m.direction,
-                "frequency_hz": dict(zip(KEYS, m.frequency_hz, strict=True)),
-                "decoupling": dict(zip(KEYS, m.decoupling, strict=True)),
+                "frequency_hz": _percentiles(m.frequency_hz),
+                "decoupling": _percentiles(m.decoupling),
             }
             for m in result.modes
         ],
         "corners": None,
         "left_out": dict(result.left_out),
-        "unconverged_samples": result.unconverged,
+        "unconverged_samples": 0 if monte is None else monte.unconverged,
     }
     if monte is not None and monte.predicted is not None:
         document["predicted_pass_rate"] = monte.predicted
@@ -103,7 +113,7 @@ def _rate_rows(rates: Rates) -> list[list[str]]:
             c.label,
             f"{optional(c.nominal_margin, '.4g')} {c.unit}".rstrip(),
             _percent(c.pass_rate),
-            f"{c.worst.margin:.4g} {c.unit}".rstrip(),
+            f"{optional(_found(c.worst.margin), '.4g')} {c.unit}".rstrip(),
             str(c.worst.index),
         ]
         for c in rates.criteria
@@ -140,9 +150,9 @@ def format_robustness(result: Robustness) -> str:
         ]
         if monte.predicted is not None:
             lines.append(f"predicted by the first-order model: {_percent(monte.predicted)}")
-    if result.unconverged:
+    if monte is not None and monte.unconverged:
         lines.append(
-            f"in {result.unconverged} sample(s) a tracked mode's fixed point f = f(K'(f)) did "
+            f"in {monte.unconverged} sample(s) a tracked mode's fixed point f = f(K'(f)) did "
             "not converge: counted as failing every constraint, left out of the percentiles"
         )
     if result.corners is not None:
@@ -155,6 +165,12 @@ def format_robustness(result: Robustness) -> str:
         )
         lines += ["", f"Corners of the tolerance box: {which}", ""]
         lines.append(text_table([*header[:-1], "worst corner"], _rate_rows(corners)))
+        if corners.unconverged:
+            lines.append(
+                f"at {corners.unconverged} corner(s) a tracked mode's fixed point f = f(K'(f)) "
+                "did not converge: counted as failing every constraint"
+                + ("" if monte else ", left out of the percentiles")
+            )
     for key, reason in result.left_out:
         lines.append(f"left out: {key}: {reason}")
     for name, rates in (("sample", monte), ("corner", result.corners)):
@@ -168,16 +184,16 @@ def format_robustness(result: Robustness) -> str:
         lines += [
             "",
             f"worst {name} of {label} ({which}): {name} {worst.index} (counted from 0, as in "
-            f"the JSON), margin {worst.margin:.4g}",
+            f"the JSON), margin {optional(_found(worst.margin), '.4g')}",
             "  " + _deviations(worst, tolerances),
         ]
     spread = [
         [
             m.direction,
             f"{m.nominal_hz:.4f}",
-            *(f"{v:.4f}" for v in m.frequency_hz),
+            *(optional(_found(v), ".4f") for v in m.frequency_hz),
             f"{100 * m.nominal_rate:.2f}",
-            *(f"{100 * v:.2f}" for v in m.decoupling),
+            *(optional(_found(v), ".2f", 100) for v in m.decoupling),
         ]
         for m in result.modes
     ]
@@ -219,12 +235,12 @@ def _panels(result: Robustness) -> tuple[list, list]:
             edges.append((low, high))
         values = frequencies[:, j]
         title = f"mode {mode.direction}"
-        if edges:
+        if edges and len(values):
             title += f": {100 * _outside(values, edges):.1f} % outside"
         frequency.append(plots.HistogramPanel(title, values, mode.nominal_hz, tuple(limits)))
         least = result.minimum_rates.get(mode.direction)
         title = f"mode {mode.direction}"
-        if least is not None:
+        if least is not None and len(rates):
             title += f": {100 * _outside(rates[:, j], [(least, np.inf)]):.1f} % below"
         rate.append(
             plots.HistogramPanel(
@@ -242,7 +258,13 @@ def robustness_rows(result: Robustness) -> tuple[list[str], list[list]]:
     header += [f"frequency_{k}_hz" for k in KEYS] + ["decoupling_nominal"]
     header += [f"decoupling_{k}" for k in KEYS]
     rows = [
-        [m.direction, m.nominal_hz, *m.frequency_hz, m.nominal_rate, *m.decoupling]
+        [
+            m.direction,
+            m.nominal_hz,
+            *_percentiles(m.frequency_hz).values(),
+            m.nominal_rate,
+            *_percentiles(m.decoupling).values(),
+        ]
         for m in result.modes
     ]
     return header, rows
