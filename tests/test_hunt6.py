@@ -24,7 +24,16 @@ tolerances: {stiffness_percent: 1}
 )
 
 
-def test_a_monte_carlo_where_every_sample_lost_a_mode_writes_null_not_nan(tmp_path):
+@pytest.fixture
+def no_recovery(monkeypatch):
+    """The fixed-point analysis as it was before a lost mode took an unclaimed solution of the
+    scan: the way to have lost modes (rare now) for the tests of how they are reported."""
+    from mountopt.analysis import dynamic_modes
+
+    monkeypatch.setattr(dynamic_modes, "_recover", lambda *args: args[-1])
+
+
+def test_a_monte_carlo_where_every_sample_lost_a_mode_writes_null_not_nan(tmp_path, no_recovery):
     """The design's own fixed point does not converge (two modes on one eigenpair), so no
     sample has its modes found: the percentiles and the worst margin do not exist. They were
     NaN, and writing robustness.json raised (allow_nan=False), then the histograms of no
@@ -39,7 +48,8 @@ def test_a_monte_carlo_where_every_sample_lost_a_mode_writes_null_not_nan(tmp_pa
     assert document["worst"]["margin"] is None
     assert all(v is None for m in document["modes"] for v in m["frequency_hz"].values())
     assert "nan" not in (tmp_path / "robustness.csv").read_text()
-    assert "nan" not in format_robustness(result)
+    text = format_robustness(result)
+    assert "nan" not in text and "worst sample: none, no sample had its modes found" in text
     assert np.isnan(result.frequencies_hz).all()
 
 
@@ -101,7 +111,7 @@ def test_one_designed_axis_of_a_table_mount_keeps_the_table_s_row_on_the_others(
     assert values == pytest.approx([1e5, 1e5, 2.5e5], rel=1e-12)  # N/m
 
 
-def test_corners_whose_fixed_points_were_lost_are_counted_as_corners():
+def test_corners_whose_fixed_points_were_lost_are_counted_as_corners(no_recovery):
     """The hydraulic set at +-10 %: some corners lose a mode, as some samples do. The count
     was taken of the Monte Carlo's samples alone (the corners' unreported), and of the corners
     where there was no Monte Carlo, printed as 'sample(s)' beside `samples: 0` in the JSON.
@@ -129,3 +139,13 @@ def test_corners_whose_fixed_points_were_lost_are_counted_as_corners():
     assert report["unconverged_samples"] == 0 and report["corners"]["unconverged"] == lost
     assert f"at {lost} corner(s)" in format_robustness(result)
     assert "sample(s) a tracked mode" not in format_robustness(result)
+
+
+def test_a_write_back_into_a_crlf_file_keeps_its_line_endings():
+    """An inserted key (and the header) ended in LF alone inside a CRLF file."""
+    from mountopt.schema import write_design_values
+
+    crlf = TABLE_PROBLEM.replace("\n", "\r\n")
+    text = write_design_values(crlf, {"mounts.c.stiffness": [120.0, 130.0, 250.0]}, "header")
+    assert text.count("\n") == text.count("\r\n") > 0
+    assert "stiffness: [120, 130, 250]\r\n" in text and text.startswith("# header\r\n")

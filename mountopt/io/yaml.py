@@ -258,7 +258,11 @@ def set_values(text: str, values: Mapping[Path, Any], header: str = "") -> str:
     for (_, end, _), (next_start, _, _) in zip(edits[1:], edits, strict=False):
         if end > next_start:
             raise ValueError("two values overlap in the text")
+    newline = "\r\n" if "\r\n" in text else "\n"  # an inserted line ends as the file's do
     for start, end, replacement in edits:
+        replacement = replacement.replace("\n", newline) if newline != "\n" else replacement
         text = text[:start] + replacement + text[end:]
-    comment = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines())
+    comment = "".join(
+        f"# {line}{newline}" if line else f"#{newline}" for line in header.splitlines()
+    )
     return comment + text

@@ -176,6 +176,9 @@ def format_robustness(result: Robustness) -> str:
     for name, rates in (("sample", monte), ("corner", result.corners)):
         if rates is None or rates.worst is None:
             continue
+        if rates.unconverged == rates.samples:  # no margin was computed anywhere
+            lines += ["", f"worst {name}: none, no {name} had its modes found"]
+            continue
         worst = rates.worst
         label = next(c.label for c in rates.criteria if c.key == worst.criterion)
         which = (
