@@ -256,3 +256,20 @@ def test_a_search_that_no_design_can_satisfy_runs_one_start_and_says_so():
     assert solution.status != "optimal"
     (line,) = search_lines(summary)
     assert "no other start can help" in line and "elsewhere" not in line
+
+
+def test_the_active_summary_of_a_held_design_says_it_is_held():
+    """It said '0 of 1 design variables on a bound' of a design with nothing free."""
+    from mountopt.output.optimization import active_summary
+
+    held = {"path": "mounts.rear.stiffness.w", "lower": 168, "upper": 168}
+    problem = _held_oem([held])
+    relaxed = replace(
+        problem.optimization,
+        criteria=tuple(
+            c for c in problem.optimization.criteria if c.section.value != "constraints"
+        ),
+    )
+    solution = explore(replace(problem, optimization=relaxed)).solution
+    assert solution.status == "optimal"
+    assert "every design variable held (lower = upper)" in active_summary(solution)

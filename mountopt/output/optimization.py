@@ -324,10 +324,15 @@ ACTIVE = (
 def active_summary(solution: Solution) -> str:
     design = sum(a.criterion == DESIGN for a in solution.active)
     named = [a.name for a in solution.active if a.criterion != DESIGN]
+    held = solution.search is not None and solution.search.stop is Stop.HELD
+    bounds = (
+        "every design variable held (lower = upper)"
+        if held
+        else f"{design} of {len(solution.design_values)} design variables on a bound"
+    )
     return (
         f"{len(solution.active)} active constraints at the optimum: "
-        f"{', '.join(named) or 'no criterion'}; {design} of "
-        f"{len(solution.design_values)} design variables on a bound"
+        f"{', '.join(named) or 'no criterion'}; {bounds}"
     )
 
 
