@@ -120,6 +120,7 @@ def hydraulic_warning(index: int, k_r: float, fluid: Hydraulic) -> str | None:
         band = [np.sqrt(u) / (2 * np.pi) for u in (low, high)]
         return (
             f"{where}.c_e: the track damping is so light that the storage stiffness is negative "
-            f"from {band[0]:.4g} to {band[1]:.4g} Hz (the loss angle passes 90 degrees there)"
+            f"from {band[0]:.4g} to {band[1]:.4g} Hz (the loss angle passes 90 degrees there; "
+            "with the main rubber at its quasi-static stiffness, which a table stiffens)"
         )
     return None
