@@ -54,11 +54,17 @@ class ActiveConstraint:
     unit: str
     multiplier: float  # the solver's lambda, per unit of the NLP row or variable
     sensitivity: float  # d objective / d bound, per `unit`
+    modes: str = ""  # where the row is a pair of modes (separation): which, e.g. "z - y"
+
+    @property
+    def label(self) -> str:
+        return f"{self.name} ({self.modes})" if self.modes else self.name
 
     def to_json(self) -> dict[str, Any]:
         return {
             "criterion": self.criterion,
             "name": self.name,
+            "modes": self.modes or None,
             "side": str(self.side),
             "bound": self.bound,
             "value": self.value,

@@ -217,3 +217,17 @@ def test_a_margin_past_the_band_is_named_with_the_start_frequency_of_the_other_m
 
 def test_the_files_margins_leave_room_on_each_side(prepared):
     assert prepared.settings.criterion(ClearOf).explain_at_start(prepared.setup) is None
+
+
+def test_each_active_separation_names_the_pair_it_holds_one_hertz_apart(solution):
+    """The active rows read `separation[k]`, the k-th neighbour pair of the start order, which
+    nobody can place; each now names its modes, and those modes of the re-analysed optimum
+    are the bound apart."""
+    frequency = {m.direction: m.frequency_hz for m in solution.optimal.modes}
+    rows = [a for a in solution.active if a.name.startswith("separation[")]
+    assert len(rows) >= 2
+    for row in rows:
+        low, high = row.modes.split(" - ")
+        assert frequency[high] - frequency[low] == pytest.approx(row.bound, abs=1e-6)
+        assert row.label == f"{row.name} ({low} - {high})"
+        assert row.to_json()["modes"] == row.modes

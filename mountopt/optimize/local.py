@@ -13,6 +13,7 @@ agrees with the NLP's eigenpairs and finds every constraint met. Nothing here cl
 from __future__ import annotations
 
 import json
+import re
 import time
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
@@ -26,7 +27,7 @@ from ..analysis.dynamic_modes import StiffnessEvaluation
 from ..analysis.modal import body_modes, mode_labels
 from ..analysis.tracked import DesignAnalysis, ModeReport, Tracking, analyse_design
 from ..cache import DISK, StructureCache, clear_all, clear_everything
-from ..criteria import BodyResponse, Check, Decoupling, Section
+from ..criteria import BodyResponse, Check, Decoupling, Section, Separation
 from ..criteria.base import Setup
 from ..design import DesignSpace
 from ..errors import InputError
@@ -467,8 +468,26 @@ def verify(
         message = "; ".join([message, *_hints(prepared)])
     solution = _solution(prepared, run, design, verified, build_s, status, message, violation)
     if status is Status.OPTIMAL:
-        solution = replace(solution, active=active_constraints(transcription, run))
+        active = _with_pairs(active_constraints(transcription, run), prepared)
+        solution = replace(solution, active=active)
     return solution
+
+
+def _with_pairs(active: tuple, prepared: Prepared) -> tuple:
+    """Each active separation row with the pair of modes it holds apart (its label is only
+    `separation[k]`, the k-th neighbour pair of the NLP's start order)."""
+    separation = prepared.settings.criterion(Separation)
+    if separation is None:
+        return active
+    pairs, directions = separation.pairs(prepared.setup), prepared.setup.tracking.directions
+    named = []
+    for constraint in active:
+        match = re.fullmatch(r"separation\[(\d+)\]", constraint.name)
+        if match and constraint.criterion == Separation.key:
+            low, high = pairs[int(match[1]) - 1]
+            constraint = replace(constraint, modes=f"{directions[low]} - {directions[high]}")
+        named.append(constraint)
+    return tuple(named)
 
 
 def _solution(

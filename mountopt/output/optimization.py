@@ -323,7 +323,7 @@ ACTIVE = (
 
 def active_summary(solution: Solution) -> str:
     design = sum(a.criterion == DESIGN for a in solution.active)
-    named = [a.name for a in solution.active if a.criterion != DESIGN]
+    named = [a.label for a in solution.active if a.criterion != DESIGN]
     held = solution.search is not None and solution.search.stop is Stop.HELD
     bounds = (
         "every design variable held (lower = upper)"
@@ -339,7 +339,7 @@ def active_summary(solution: Solution) -> str:
 def active_table(solution: Solution) -> tuple[list[str], list[list]]:
     header = ["active constraint", "side", "bound", "unit", "d objective / d bound"]
     rows = [
-        [a.name, str(a.side), f"{a.bound:.6g}", a.unit or "-", f"{a.sensitivity:+.3g}"]
+        [a.label, str(a.side), f"{a.bound:.6g}", a.unit or "-", f"{a.sensitivity:+.3g}"]
         for a in solution.active
     ]
     return header, rows
