@@ -22,6 +22,7 @@ not exactly M-orthogonal; each is mass-normalized.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -32,6 +33,7 @@ from ..model import System
 TOLERANCE = 1e-10  # of max(1 Hz, f): |f_j(K'(f)) - f| at convergence
 MAX_ITERATIONS = 60
 SLOW = 0.5  # a step that shrinks the residual by less than this switches to secant steps
+SAME_SHAPE_MAC = 0.99  # two modes of one frequency and this alike are one eigenpair
 
 
 class StiffnessAt(StrEnum):
@@ -108,7 +110,8 @@ def _eigen_stack(inverse: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray
     return eigenvalues, inverse.T @ vectors
 
 
-def _frequencies(eigenvalues: np.ndarray) -> np.ndarray:
+def frequencies_of(eigenvalues: np.ndarray) -> np.ndarray:
+    """Hz of omega^2 (negative rounding clipped to 0)."""
     return np.sqrt(np.clip(eigenvalues, 0.0, None)) / (2 * np.pi)
 
 
@@ -119,39 +122,53 @@ def _closest(mass: np.ndarray, previous: np.ndarray, shapes: np.ndarray) -> np.n
 
 
 @dataclass
-class _Iteration:
-    """The state of the fixed-point iteration, one entry per mode."""
+class Iteration:
+    """The state of the fixed-point iteration, one entry per (design, mode) pair, design by
+    design (for one design: one entry per mode)."""
 
     f: np.ndarray  # where K' is evaluated next
-    shapes: np.ndarray  # (n, modes), the last shapes
+    shapes: np.ndarray  # (n, pairs), the last shapes
     image: np.ndarray  # f_j(K'(f)) at the last f
     residual: np.ndarray  # |image - f|
     done: np.ndarray
-    secant: np.ndarray  # modes that switched to secant steps
+    secant: np.ndarray  # pairs that switched to secant steps
     steps: np.ndarray
-    curve: np.ndarray  # each mode's place among the eigenvalues of K'(f) at its frequency
+    curve: np.ndarray  # each pair's place among the eigenvalues of K'(f) at its frequency
 
 
-def _iterate(system: System, p: np.ndarray, mass, inverse, f, shapes) -> _Iteration:
-    count = len(f)
-    state = _Iteration(
-        f.copy(),
-        shapes.copy(),
-        f.copy(),
-        np.full(count, np.inf),
-        np.zeros(count, bool),
-        np.zeros(count, bool),
-        np.zeros(count, int),
-        np.zeros(count, int),
+StorageStiffness = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def iterate(
+    storage: StorageStiffness, mass: np.ndarray, inverse: np.ndarray, f: np.ndarray, shapes
+) -> Iteration:
+    """The fixed points of N designs at once (module docstring): `mass` and `inverse` (L^-1 of
+    M = L L') are (N, n, n), the start `f` (N, m) and `shapes` (N, n, m). `storage(designs,
+    frequencies)` gives K' of each listed design at its frequency, an (A, n, n) stack."""
+    count, n, modes = shapes.shape
+    design = np.repeat(np.arange(count), modes)  # pair -> its design
+    size = count * modes
+    state = Iteration(
+        f.ravel().copy(),
+        shapes.transpose(1, 0, 2).reshape(n, size).copy(),
+        f.ravel().copy(),
+        np.full(size, np.inf),
+        np.zeros(size, bool),
+        np.zeros(size, bool),
+        np.zeros(size, int),
+        np.zeros(size, int),
     )
-    last_f, last_r = np.full(count, np.nan), np.full(count, np.nan)
+    last_f, last_r = np.full(size, np.nan), np.full(size, np.nan)
     for _ in range(MAX_ITERATIONS):
-        active = ~state.done
-        real, _ = system.stiffness_at(state.f[active], p)
-        values, stack = _eigen_stack(inverse, real)
-        picked = _closest(mass, state.shapes[:, active], stack)
-        rows = np.arange(len(picked))
-        state.image[active] = _frequencies(values[rows, picked])
+        active = np.flatnonzero(~state.done)
+        owners = design[active]
+        back = inverse[owners]
+        values, vectors = np.linalg.eigh(back @ storage(owners, state.f[active]) @ _t(back))
+        stack = _t(back) @ vectors  # (A, n, columns), mass-normalized
+        cross = np.einsum("ka,akl,alc->ac", state.shapes[:, active], mass[owners], stack)
+        picked = np.argmax(cross**2, axis=1)
+        rows = np.arange(len(active))
+        state.image[active] = frequencies_of(values[rows, picked])
         state.shapes[:, active] = stack[rows, :, picked].T
         state.curve[active] = picked
         r = state.image - state.f
@@ -171,17 +188,21 @@ def _iterate(system: System, p: np.ndarray, mass, inverse, f, shapes) -> _Iterat
     return state
 
 
-def _taken_twice(mass: np.ndarray, state: _Iteration) -> np.ndarray:
-    """The modes whose fixed point another mode reached first: the same frequency and the
-    same shape (MAC above 0.99). Two modes cannot be one eigenpair; where a fluid's pole lets
-    two iterations fall into one solution (an undamped hydraulic mount), the second has not
-    found its own, and is reported as not converged."""
-    mac = (state.shapes.T @ mass @ state.shapes) ** 2  # the shapes are mass-normalized
-    close = np.abs(state.image[:, None] - state.image[None, :]) <= TOLERANCE * np.maximum(
-        1.0, state.image[:, None]
+def _t(stack: np.ndarray) -> np.ndarray:
+    return stack.transpose(0, 2, 1)
+
+
+def taken_twice(mass: np.ndarray, image: np.ndarray, shapes: np.ndarray) -> np.ndarray:
+    """(N, m): the modes whose fixed point an earlier mode of their design reached first (the
+    same frequency and shape, MAC above 0.99), of N designs' images (N, m) and shapes
+    (N, n, m). Two modes cannot be one eigenpair; where a fluid's pole lets two iterations
+    fall into one solution (an undamped hydraulic mount), the second has not found its own."""
+    mac = np.einsum("skj,skl,sli->sji", shapes, mass, shapes) ** 2  # mass-normalized shapes
+    close = np.abs(image[:, :, None] - image[:, None, :]) <= TOLERANCE * np.maximum(
+        1.0, image[:, :, None]
     )
-    same = np.triu((mac > 0.99) & close, k=1)  # each pair once: (first, second)
-    return same.any(axis=0)
+    same = np.triu((mac > SAME_SHAPE_MAC) & close, k=1)  # each pair once: (first, second)
+    return same.any(axis=1)
 
 
 def own_frequency_modes(
@@ -196,7 +217,7 @@ def own_frequency_modes(
     mass = matrices.mass
     inverse = np.linalg.inv(np.linalg.cholesky(mass))
     eigenvalues, stack = _eigen_stack(inverse, matrices.stiffness[None])
-    f, shapes = _frequencies(eigenvalues[0]), stack[0]
+    f, shapes = frequencies_of(eigenvalues[0]), stack[0]
     if start is not None:
         frequencies, given = start
         taken = _closest(mass, given, np.broadcast_to(shapes, (given.shape[1], *shapes.shape)))
@@ -204,8 +225,14 @@ def own_frequency_modes(
             frequencies,
             given / np.sqrt(np.einsum("kj,kl,lj->j", given, mass, given)),
         )
-    state = _iterate(system, p, mass, inverse, f, shapes)
-    state.done &= ~_taken_twice(mass, state)
+    state = iterate(
+        lambda _, frequencies: system.stiffness_at(frequencies, p)[0],
+        mass[None],
+        inverse[None],
+        f[None],
+        shapes[None],
+    )
+    state.done &= ~taken_twice(mass[None], state.image[None], state.shapes[None])[0]
     others = other_solutions(system, p, inverse, state.image, state.curve)
     others = _recover(system, p, mass, inverse, state, shapes.copy(), others)
     order = np.argsort(state.image, kind="stable")
@@ -225,7 +252,7 @@ def _recover(
     p: np.ndarray,
     mass: np.ndarray,
     inverse: np.ndarray,
-    state: _Iteration,
+    state: Iteration,
     starts: np.ndarray,
     others: tuple[float, ...],
 ) -> tuple[float, ...]:
@@ -242,10 +269,10 @@ def _recover(
         for root in remaining:
             real, _ = system.stiffness_at([root], p)
             values, stack = _eigen_stack(inverse, real)
-            k = int(np.argmin(np.abs(_frequencies(values[0]) - root)))
+            k = int(np.argmin(np.abs(frequencies_of(values[0]) - root)))
             shape = stack[0][:, k]
             likeness = float((starts[:, j] @ mass @ shape) ** 2)  # both mass-normalized
-            candidates.append((likeness, root, k, shape, float(_frequencies(values[0])[k])))
+            candidates.append((likeness, root, k, shape, float(frequencies_of(values[0])[k])))
         likeness, root, k, shape, image = max(candidates, key=lambda c: c[0])
         state.f[j], state.image[j], state.shapes[:, j], state.curve[j] = root, image, shape, k
         state.residual[j] = abs(image - root)
@@ -288,7 +315,7 @@ def other_solutions(
         if not np.all(np.isfinite(real)):  # at a pole of K' (no track damping)
             real = np.nan_to_num(real, nan=0.0, posinf=1e300, neginf=-1e300)
         values = np.linalg.eigvalsh(inverse @ real @ inverse.T)
-        return _frequencies(values) - frequencies[:, None]
+        return frequencies_of(values) - frequencies[:, None]
 
     values = residual(grid)
     points, ks = np.nonzero(np.diff(np.sign(values), axis=0))
