@@ -103,7 +103,7 @@ class DynamicModes:
     evaluation: StiffnessEvaluation
 
 
-def _eigen_stack(inverse: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def eigen_stack(inverse: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues and mass-normalized shapes of `K phi = w^2 M phi` for a stack of K, with
     `inverse` = L^-1 of M = L L'."""
     eigenvalues, vectors = np.linalg.eigh(inverse @ stiffness @ inverse.T)
@@ -216,7 +216,7 @@ def own_frequency_modes(
     matrices = system.matrices(p)
     mass = matrices.mass
     inverse = np.linalg.inv(np.linalg.cholesky(mass))
-    eigenvalues, stack = _eigen_stack(inverse, matrices.stiffness[None])
+    eigenvalues, stack = eigen_stack(inverse, matrices.stiffness[None])
     f, shapes = frequencies_of(eigenvalues[0]), stack[0]
     if start is not None:
         frequencies, given = start
@@ -268,7 +268,7 @@ def _recover(
         candidates = []
         for root in remaining:
             real, _ = system.stiffness_at([root], p)
-            values, stack = _eigen_stack(inverse, real)
+            values, stack = eigen_stack(inverse, real)
             k = int(np.argmin(np.abs(frequencies_of(values[0]) - root)))
             shape = stack[0][:, k]
             likeness = float((starts[:, j] @ mass @ shape) ** 2)  # both mass-normalized
@@ -343,7 +343,7 @@ def fixed_frequency_modes(system: System, p: np.ndarray, frequency_hz: float) ->
     mass = system.matrices(p).mass
     inverse = np.linalg.inv(np.linalg.cholesky(mass))
     real, _ = system.stiffness_at([frequency_hz], p)
-    eigenvalues, shapes = _eigen_stack(inverse, real)
+    eigenvalues, shapes = eigen_stack(inverse, real)
     evaluation = StiffnessEvaluation(StiffnessAt.FIXED_FREQUENCY, frequency_hz)
     return DynamicModes(eigenvalues[0], shapes[0], evaluation)
 

@@ -214,7 +214,11 @@ class Robustness:
     frequencies_hz: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     rates: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     executor: str = "in this process"
-    unconverged: int = 0  # of the samples in frequencies_hz, those whose fixed points were lost
+
+    @property
+    def unconverged(self) -> int:
+        """Of the samples in frequencies_hz, those whose fixed points were lost (NaN)."""
+        return int(np.isnan(self.frequencies_hz).any(axis=1).sum())
 
     @property
     def directions(self) -> tuple[str, ...]:
@@ -348,7 +352,6 @@ def robustness(
         frequencies_hz=frequencies,
         rates=rates,
         executor=executor.describe(),
-        unconverged=int(np.isnan(frequencies).any(axis=1).sum()),
         **_marks(setup),
     )
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import limits
-from ..analysis.dynamic_modes import StiffnessAt, StiffnessEvaluation
+from ..analysis.dynamic_modes import StiffnessAt, StiffnessEvaluation, eigen_stack
 from ..analysis.modal import analyse, batch_analysis, batch_body_modes, body_modes
 from ..design import design_space
 from ..errors import InputError
@@ -115,9 +115,9 @@ def _fixed_point_derivatives(
     d_energy = np.empty_like(d_lambda)
     for a, (j, row) in enumerate(zip(modes, rows, strict=True)):
         frequency = result.frequencies_hz[j] if own else evaluation.frequency_hz
-        storage = system.stiffness_at([frequency])[0][0]
-        eigenvalues, vectors = np.linalg.eigh(inverse @ storage @ inverse.T)
-        shapes = inverse.T @ vectors
+        eigenvalues, shapes = (
+            e[0] for e in eigen_stack(inverse, system.stiffness_at([frequency])[0])
+        )
         column = int(np.argmax((shapes.T @ mass @ result.shapes[:, j]) ** 2))  # mode j there
         by_parameter, by_frequency = system.dynamic_stiffness_derivatives(indices, frequency)
         if own:
@@ -146,12 +146,11 @@ def local_sensitivity(
     tracked = body_modes(result, problem.powertrain)
     modes = [t.mode_index for t in tracked]
     rows = [system.dof_index(problem.powertrain, t.direction) for t in tracked]
-    mass = system.matrices().mass
     if system.frequency_dependent:
         d_lambda, d_energy = _fixed_point_derivatives(system, result, indices, modes, rows)
     else:
         d_lambda, d_energy = eigen_derivatives(
-            mass,
+            system.matrices().mass,
             result.eigenvalues,
             result.shapes,
             system.stiffness_derivatives(indices),
