@@ -134,6 +134,15 @@ def _deviations(worst: Worst, tolerances: ToleranceSet) -> str:
     return ", ".join(parts)
 
 
+def _lost_line(count: int, name: str, in_percentiles: bool) -> str:
+    """Where `count` samples or corners lost a tracked mode's fixed point."""
+    line = (
+        f"at {count} {name}(s) a tracked mode's fixed point f = f(K'(f)) did not converge: "
+        "counted as failing every constraint"
+    )
+    return line + (", left out of the percentiles" if in_percentiles else "")
+
+
 def format_robustness(result: Robustness) -> str:
     tolerances = result.tolerances
     monte = result.monte_carlo
@@ -151,10 +160,7 @@ def format_robustness(result: Robustness) -> str:
         if monte.predicted is not None:
             lines.append(f"predicted by the first-order model: {_percent(monte.predicted)}")
     if monte is not None and monte.unconverged:
-        lines.append(
-            f"in {monte.unconverged} sample(s) a tracked mode's fixed point f = f(K'(f)) did "
-            "not converge: counted as failing every constraint, left out of the percentiles"
-        )
+        lines.append(_lost_line(monte.unconverged, "sample", in_percentiles=True))
     if result.corners is not None:
         corners = result.corners
         which = (
@@ -166,11 +172,7 @@ def format_robustness(result: Robustness) -> str:
         lines += ["", f"Corners of the tolerance box: {which}", ""]
         lines.append(text_table([*header[:-1], "worst corner"], _rate_rows(corners)))
         if corners.unconverged:
-            lines.append(
-                f"at {corners.unconverged} corner(s) a tracked mode's fixed point f = f(K'(f)) "
-                "did not converge: counted as failing every constraint"
-                + ("" if monte else ", left out of the percentiles")
-            )
+            lines.append(_lost_line(corners.unconverged, "corner", in_percentiles=monte is None))
     for key, reason in result.left_out:
         lines.append(f"left out: {key}: {reason}")
     for name, rates in (("sample", monte), ("corner", result.corners)):
