@@ -123,7 +123,7 @@ def _held_excitation_loads(problem: Problem, name: str, names: list[str] | None)
 
 def _zero_excitation_loads(problem: Problem, name: str) -> list[str]:
     """An excitation's loads that are 0: they move nothing, and every response to them is 0."""
-    from .problem import Amplitude, Excitation
+    from .problem import Excitation, OrderExcitation
 
     chosen = problem.excitations.get(name)
     if isinstance(chosen, Excitation):
@@ -131,10 +131,9 @@ def _zero_excitation_loads(problem: Problem, name: str) -> list[str]:
             f"excitations.{name}.loads.{load.body}: every force and moment is 0, so this load "
             "moves nothing"
             for load in chosen.loads
-            if not any((*load.force, *load.moment))
+            if load.zero
         ]
-    amplitudes = [a for a in (getattr(chosen, "torque", None), getattr(chosen, "force", None)) if a]
-    if amplitudes and all(isinstance(a, Amplitude) and not any(a.values) for a in amplitudes):
+    if isinstance(chosen, OrderExcitation) and chosen.silent:
         return [f"excitations.{name}: its torque and force amplitudes are 0: every response is 0"]
     return []
 

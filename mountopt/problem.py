@@ -279,6 +279,10 @@ class Load:
     force: tuple[float, float, float]
     moment: tuple[float, float, float]
 
+    @property
+    def zero(self) -> bool:
+        return not any((*self.force, *self.moment))
+
 
 @dataclass(frozen=True)
 class Excitation:
@@ -334,6 +338,12 @@ class OrderExcitation:
     force: Amplitude | Unbalance | None = None  # N
     force_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)  # unit vector
     force_at: tuple[float, float, float] | None = None  # m; None: the CG
+
+    @property
+    def silent(self) -> bool:
+        """Its torque and force amplitudes are 0 at every speed (an unbalance never is)."""
+        given = [a for a in (self.torque, self.force) if a is not None]
+        return all(isinstance(a, Amplitude) and not any(a.values) for a in given)
 
     def speeds(self, points: int) -> np.ndarray:
         return np.linspace(self.rpm[0], self.rpm[1], points)

@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from ..analysis.isolation import LoadGrid, SpeedResponse, load_grid, speed_response
-from ..problem import Amplitude, Excitation, OrderExcitation
+from ..problem import Excitation, OrderExcitation
 from .base import Block, Conversion, Data, Setup, Symbolic, SymbolicModel, labelled
 
 TWO_PI = 2 * np.pi
@@ -153,17 +153,13 @@ def moves_nothing(excitation: Excitation | OrderExcitation, context: Conversion)
     and its normalization and derivatives are 0 / 0."""
     if isinstance(excitation, Excitation):
         moving = [
-            load
-            for load in excitation.loads
-            if context.free.get(load.body) and any((*load.force, *load.moment))
+            load for load in excitation.loads if context.free.get(load.body) and not load.zero
         ]
         reason = None if moving else "every force and moment it applies is 0 or on a held body"
     elif not context.free.get(excitation.body):
         reason = f"it acts on '{excitation.body}', which is held"
     else:
-        amplitudes = [a for a in (excitation.torque, excitation.force) if a is not None]
-        zero = all(isinstance(a, Amplitude) and not any(a.values) for a in amplitudes)
-        reason = "its torque and force amplitudes are 0" if zero else None
+        reason = "its torque and force amplitudes are 0" if excitation.silent else None
     if reason is None:
         return None
     return (
