@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import re
 import unicodedata
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 from pydantic_core import PydanticCustomError
@@ -192,15 +192,19 @@ class StrictModel(BaseModel):
     """Unknown keys are errors, with a suggestion for the likely typo."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
+    # (key, what it makes the entry): keys that select another model for the same entry (a
+    # mount's `rod`), so that a typo of one is suggested and the message names that form.
+    other_forms: ClassVar[tuple[tuple[str, str], ...]] = ()
 
     @model_validator(mode="before")
     @classmethod
     def _no_unknown_keys(cls, data: Any) -> Any:
         if isinstance(data, dict):
             allowed = list(cls.model_fields)
+            others = "".join(f"; or {key} ({what})" for key, what in cls.other_forms)
             for key in data:
                 if key not in allowed:
-                    hint = did_you_mean(str(key), allowed)
+                    hint = did_you_mean(str(key), allowed + [k for k, _ in cls.other_forms])
                     raise PydanticCustomError(
                         UNKNOWN_KEY,
                         "unknown key {shown}{hint}; allowed keys: {allowed}",
@@ -208,7 +212,7 @@ class StrictModel(BaseModel):
                             "key": key,
                             "shown": shown(key),
                             "hint": hint,
-                            "allowed": ", ".join(allowed),
+                            "allowed": ", ".join(allowed) + others,
                         },
                     )
         return data

@@ -124,6 +124,8 @@ class HydraulicIn(StrictModel):
 
 
 class MountIn(StrictModel):
+    other_forms = (("rod", "a torque rod: name, connects, rod, loss_factor"),)
+
     name: Name
     connects: Annotated[tuple[str, str], BeforeValidator(_pair_of_names)]
     position: Point3
