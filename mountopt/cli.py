@@ -422,8 +422,8 @@ transcription_option = click.option(
 )
 @transcription_option
 @out_option(
-    "solution.json, report.md, decoupling.png, optimized.yaml and solution_layout.png (the "
-    "layout in three views, the initial design faded)"
+    "solution.json, report.md, decoupling.png, optimized.yaml, solution_layout.png (the "
+    "layout in three views, the initial design faded) and timings.json (the wall-clock times)"
 )
 @click.option(
     "--local",
@@ -803,7 +803,7 @@ def sweep(
     type=int,
     default=1024,
     show_default=True,
-    help="sobol: the base sample count N, a power of 2 (N (D + 2) model runs).",
+    help="sobol: the base sample count N, a power of 2 from 2 to 4096 (N (D + 2) model runs).",
 )
 @click.option("--seed", type=int, default=0, show_default=True, help="sobol: the sampling seed.")
 @click.option(
