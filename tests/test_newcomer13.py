@@ -3,7 +3,11 @@ wheel installed outside the source tree. Each defect's test failed before its fi
 
 from __future__ import annotations
 
+import json
+
 import pytest
+from builders import OEM_PATH
+from conftest import run_cli
 
 from mountopt.errors import InputError
 from mountopt.schema import load_problem
@@ -82,3 +86,16 @@ def test_every_bound_the_least_f2_design_meets_has_a_feasible_front_point(tmp_pa
     front = pareto_front(load_problem(path), points=9)
     assert not front.ends_only
     assert [point.status for point in front.points] == [Status.OPTIMAL] * 9
+
+
+def test_a_re_solve_of_an_optimum_counts_one_iteration_in_the_singular(tmp_path):
+    """The README's re-solve of an optimized.yaml takes one SQP iteration (its start is the
+    optimum): the summary said `1 iterations`, and report.md `1 iterations (the best
+    start's)` of a run that had one start."""
+    first, again = tmp_path / "first", tmp_path / "again"
+    assert run_cli("solve", OEM_PATH, "--local", "--out", first).returncode == 0
+    run = run_cli("solve", first / "optimized.yaml", "--local", "--out", again)
+    assert run.returncode == 0, run.stderr
+    assert json.loads((again / "solution.json").read_text())["iterations"] == 1
+    assert "), 1 iteration, solve " in run.stdout
+    assert "(reduced transcription), 1 iteration.\n" in (again / "report.md").read_text()

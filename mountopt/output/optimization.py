@@ -474,6 +474,10 @@ def _violation_line(solution: Solution) -> str:
     return line
 
 
+def _iterations(count: int) -> str:
+    return f"{count} iteration{'' if count == 1 else 's'}"
+
+
 def format_solution(solution: Solution, problem: Problem) -> str:
     reference = problem.reference.get(solution.variant)
     starts = f", {solution.starts} starts" if solution.starts > 1 else ""
@@ -485,7 +489,7 @@ def format_solution(solution: Solution, problem: Problem) -> str:
         if solution.status is Status.OPTIMAL
         else f"message: {solution.message}",
         f"solver: {solution.solver} ({solution.transcription} transcription), "
-        f"{solution.iterations} iterations, "
+        f"{_iterations(solution.iterations)}, "
         f"solve {solution.wall_s:.3f} s, set-up {solution.build_s:.3f} s{starts}",
         *fallback_lines(solution),
         *_summary(solution, _frame(problem)),
@@ -537,7 +541,8 @@ def solution_markdown(solution: Solution, problem: Problem) -> str:
         if solution.status is Status.OPTIMAL
         else "- NOT a verified optimum.",
         f"- Solver: `{solution.solver}` ({solution.transcription} transcription), "
-        f"{solution.iterations} iterations (the best start's).",
+        f"{_iterations(solution.iterations)}"
+        + (" (the best start's)." if solution.starts > 1 else "."),
         *(f"- {line}." for line in fallback_lines(solution)),
         *(f"- {line.strip()}." for line in search_lines(solution.search)),
         f"- Variant `{solution.variant}`; the {modes} `{solution.powertrain}` modes are tracked.",
