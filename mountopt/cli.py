@@ -224,7 +224,7 @@ scheduler_option = click.option(
     help="Run the batch work on a dask.distributed cluster: `local:N` starts N worker "
     "processes on this machine, any other value is a scheduler's address "
     "(tcp://host:8786). The results are the same as without it. Needs "
-    "pip install 'mountopt[distributed]'.",
+    "dask.distributed: pip install 'dask[distributed]' (or '.[distributed]' in mountopt's folder).",
 )
 
 variant_option = click.option(

@@ -7,7 +7,7 @@ on a cluster gives the same numbers as a run here, for the same seed.
 
 `--scheduler local:N` starts a `LocalCluster` of N single-threaded worker processes on this
 machine; any other value is the address of a running scheduler (`tcp://host:8786`), whose
-workers need mountopt installed (`pip install 'mountopt[distributed]'`, the same version).
+workers need mountopt installed (`pip install '.[distributed]'` from its folder, the same version).
 """
 
 from __future__ import annotations
@@ -26,7 +26,9 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 LOCAL_PREFIX = "local:"
-INSTALL_HINT = "pip install 'mountopt[distributed]' (or: pip install 'dask[distributed]')"
+INSTALL_HINT = (
+    "pip install 'dask[distributed]' (or: pip install '.[distributed]' in mountopt's folder)"
+)
 
 
 Progress = Callable[[list], Iterable]
