@@ -633,10 +633,12 @@ def pareto(
 
     Uses the epsilon-constraint method: minimize F1 with F2 bounded, for bounds evenly spaced
     from the F2 of the best-decoupled design down to the least F2, each solve warm-started from
-    the one before. Needs `optimization.objective.body_response.excitation`. Every point is
-    verified by the numeric modal analysis; exit code 1 if any is not optimal. A point's
-    bound is F2 / F2_0 <= epsilon, with F2_0 (printed, in mm, and in pareto.csv) the F2 of
-    the file's initial design. Where an end is infeasible (no design meets the constraints),
+    the one before. Where that sweep fails at a bound, or the least-F2 design lies in another
+    mode order, the bounds are swept again from the least-F2 end and each point is the better of
+    the two (the `from` column). Needs `optimization.objective.body_response.excitation`. Every
+    point is verified by the numeric modal analysis; exit code 1 if any is not optimal. A
+    point's bound is F2 / F2_0 <= epsilon, with F2_0 (printed, in mm, and in pareto.csv) the F2
+    of the file's initial design. Where an end is infeasible (no design meets the constraints),
     no front is traced: the two ends are written, marked.
     """
     from . import limits, optimize, solvers

@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
-from builders import OEM_PATH
+import yaml
+from builders import OEM_PATH, oracle_input
 from conftest import run_cli
+from exudyn_oracle import exudyn_frequencies
 
 from mountopt.errors import InputError
 from mountopt.schema import load_problem
@@ -69,16 +72,25 @@ excitations:
 """
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="not fixed (see the newcomer13 report): the front's bounded solves keep the min-F1 "
-    "end's mode order, while the min-F2 end lies in another (z and rz swapped)",
-)
+def _with_design(document: dict, design: dict) -> dict:
+    """The problem document with a front point's stiffnesses (file units, by path)."""
+    mounts = {m["name"]: m for m in document["mounts"]}
+    for path, value in design.items():
+        _, name, field = path.split(".")
+        mounts[name][field] = list(value)
+    return document
+
+
 def test_every_bound_the_least_f2_design_meets_has_a_feasible_front_point(tmp_path):
     """Both ends are verified optima, and the min-F2 design meets every bound of the front
     (each is at least its F2), so no point of the front is infeasible: yet points 3-9 were
-    reported `infeasible` and pareto exited 1."""
-    from mountopt.optimize import pareto_front
+    reported `infeasible` and pareto exited 1. The min-F2 end has z and rz in the other order,
+    which the sweep from min F1 cannot cross into; the bounds are now swept from that end too.
+    Each point is checked by Exudyn: its F2 within its bound, its modes in the 5-15 Hz band
+    and at least 1 Hz apart."""
+    from test_f2_reporting import exudyn_f2_mm
+
+    from mountopt.optimize import FrontEnd, pareto_front
     from mountopt.solvers import Status
 
     path = tmp_path / "own.yaml"
@@ -86,6 +98,25 @@ def test_every_bound_the_least_f2_design_meets_has_a_feasible_front_point(tmp_pa
     front = pareto_front(load_problem(path), points=9)
     assert not front.ends_only
     assert [point.status for point in front.points] == [Status.OPTIMAL] * 9
+    assert front.reached_from[0] is FrontEnd.MIN_F1 and front.reached_from[-1] is FrontEnd.MIN_F2
+    scale_mm = exudyn_f2_mm(path)
+    assert front.response_scale_mm == pytest.approx(scale_mm, rel=1e-9)
+    problem = load_problem(path)
+    for k, (epsilon, point) in enumerate(zip(front.epsilons, front.points, strict=True)):
+        designed = tmp_path / f"point{k}.yaml"
+        designed.write_text(yaml.safe_dump(_with_design(yaml.safe_load(OWN_ENGINE), point.design)))
+        assert exudyn_f2_mm(designed) <= epsilon * scale_mm * (1 + 1e-7)
+        hz = exudyn_frequencies(*oracle_input(load_problem(designed), problem.variants[0]))
+        assert hz.min() >= 5 - 1e-6 and hz.max() <= 15 + 1e-6, hz
+        assert np.diff(hz).min() >= 1 - 1e-6, hz
+
+
+def test_a_front_whose_ends_share_an_order_is_swept_once_from_min_f1(oem):
+    """oem's two ends lie in one mode order and its first sweep succeeds: no second sweep."""
+    from mountopt.optimize import FrontEnd, pareto_front
+
+    front = pareto_front(oem, points=3)
+    assert front.reached_from == (FrontEnd.MIN_F1,) * 3
 
 
 def test_a_re_solve_of_an_optimum_counts_one_iteration_in_the_singular(tmp_path):

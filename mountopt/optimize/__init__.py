@@ -34,7 +34,7 @@ from .multistart import (
     local_settings,
     search,
 )
-from .pareto import ParetoFront, crashed_front, left_out_of_front, pareto_front
+from .pareto import FrontEnd, ParetoFront, crashed_front, left_out_of_front, pareto_front
 from .robust import RobustnessCheck, nominal_problem, robust_search
 
 __all__ = [
@@ -44,6 +44,7 @@ __all__ = [
     "VIOLATION_TOLERANCE",
     "DesignReport",
     "Found",
+    "FrontEnd",
     "LocalOptimum",
     "ParetoFront",
     "Prepared",

@@ -322,7 +322,8 @@ def _start_order(prepared: Prepared) -> np.ndarray:
     return np.array(prepared.setup.start_order)
 
 
-def _order_of(solution: Solution) -> tuple[str, ...]:
+def mode_order_of(solution: Solution) -> tuple[str, ...]:
+    """The tracked directions of a solution's optimum in ascending frequency."""
     modes = sorted(solution.optimal.modes, key=lambda m: m.frequency_hz)
     return tuple(m.direction for m in modes)
 
@@ -347,7 +348,7 @@ def _optima(solutions: list[Solution], tolerance: float) -> tuple[LocalOptimum, 
             objective=float(group[0][1].objective),
             decoupling=float(group[0][1].optimal.decoupling),
             hits=len(group),
-            order=_order_of(min(group, key=lambda item: item[0])[1]),
+            order=mode_order_of(min(group, key=lambda item: item[0])[1]),
             first_start=1 + min(k for k, _ in group),
             body_response_mm=group[0][1].optimal.body_response_mm,
         )

@@ -683,9 +683,12 @@ def pareto_rows(front: ParetoFront) -> tuple[list[str], list[list]]:
     directions = [m.direction for m in front.points[0].optimal.modes]
     header = ["point", "epsilon", "status", "F1", "F2_mm", "F2_0_mm"]
     header += [f"rate_{d}" for d in directions] + [f"f_{d}_hz" for d in directions]
+    header += ["reached_from"]
     labels = FRONT_ENDS if front.ends_only else range(1, len(front.points) + 1)
     rows = []
-    for label, epsilon, point in zip(labels, front.epsilons, front.points, strict=True):
+    for label, epsilon, point, end in zip(
+        labels, front.epsilons, front.points, front.reached_from, strict=True
+    ):
         rows.append(
             [
                 label,
@@ -697,6 +700,7 @@ def pareto_rows(front: ParetoFront) -> tuple[list[str], list[list]]:
             ]
             + [m.decoupling for m in point.optimal.modes]
             + [m.frequency_hz for m in point.optimal.modes]
+            + [end.value]
         )
     return header, rows
 
@@ -750,18 +754,32 @@ def pareto_document(front: ParetoFront) -> dict[str, Any]:
     }
 
 
+def _swept_back_lines(front: ParetoFront) -> list[str]:
+    """Why some points come from a second sweep, where they do."""
+    if not front.swept_back or front.ends_only:
+        return []
+    return [
+        "the bounds were swept again from the min-F2 end, in its own mode order (no sweep "
+        "crosses from one order to another: the separation pairs follow the start's order); "
+        "each point is the better verified optimum of the two sweeps ('from')"
+    ]
+
+
 def format_pareto(front: ParetoFront) -> str:
     _, rows = pareto_rows(front)
     table = [
         [str(r[0]), f"{r[1]:.4f}" if r[1] != "inf" else "inf", r[2], f"{r[3]:.6f}", f"{r[4]:.4g}"]
+        + ([r[-1]] if front.swept_back and not front.ends_only else [])
         for r in rows
     ]
+    header = ["point", "epsilon", "status", "F1", "F2 (mm)"]
     lines = [
         f"{front.points[0].problem}: F1-F2 front, variant {front.points[0].variant}",
         *_failure_lines(front),
         *response_scale_lines(front),
+        *_swept_back_lines(front),
         "",
-        text_table(["point", "epsilon", "status", "F1", "F2 (mm)"], table),
+        text_table(header + (["from"] if len(table[0]) > len(header) else []), table),
     ]
     return "\n".join(lines) + "\n"
 
