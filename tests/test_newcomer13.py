@@ -4,11 +4,12 @@ wheel installed outside the source tree. Each defect's test failed before its fi
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
 import yaml
-from builders import OEM_PATH, oracle_input
+from builders import OEM_PATH, edited_oem, oracle_input
 from conftest import run_cli
 from exudyn_oracle import exudyn_frequencies
 
@@ -130,3 +131,45 @@ def test_a_re_solve_of_an_optimum_counts_one_iteration_in_the_singular(tmp_path)
     assert json.loads((again / "solution.json").read_text())["iterations"] == 1
     assert "), 1 iteration, solve " in run.stdout
     assert "(reduced transcription), 1 iteration.\n" in (again / "report.md").read_text()
+
+
+def _suggested_block(message: str) -> dict:
+    """The `body_response: {...}` block that the message asks for, as YAML reads it."""
+    return yaml.safe_load(re.search(r"write `(body_response: \{.*?\})`", message).group(1))
+
+
+@pytest.mark.parametrize(
+    ("text", "moving_body"),
+    [
+        (
+            OWN_ENGINE.replace(
+                "    body_response: {weight: 0, excitation: idle, body: engine}\n", ""
+            ),
+            False,
+        ),
+        (
+            edited_oem(lambda d: d["optimization"]["objective"].pop("body_response")),
+            True,
+        ),
+    ],
+    ids=["rigid base", "elastic body"],
+)
+def test_the_fronts_missing_response_message_gives_a_block_that_runs(tmp_path, text, moving_body):
+    """On a rigid base the suggested `{weight: 0, excitation: ...}` led straight to a second
+    error (no body but the powertrain moves, so F2 has no default body): the block it gives
+    now names the powertrain where it must, and the file's one excitation by name."""
+    from mountopt.optimize import prepare
+
+    path = tmp_path / "front.yaml"
+    path.write_text(text)
+    with pytest.raises(InputError) as error:
+        prepare(load_problem(path), bound_response=True)
+    (message,) = error.value.messages
+    block = _suggested_block(message)
+    assert ("body" in block["body_response"]) is not moving_body
+    document = yaml.safe_load(text)
+    if block["body_response"]["excitation"] == "<one of the file's excitations>":  # the user's pick
+        block["body_response"]["excitation"] = next(iter(document["excitations"]))
+    document["optimization"]["objective"].update(block)
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    prepare(load_problem(path), bound_response=True)  # no error: the front can be traced

@@ -237,15 +237,33 @@ def _check_carried_options(settings: Optimization, why: str) -> None:
         )
 
 
-def _pareto_settings(settings: Optimization) -> Optimization:
+def _response_block(problem: Problem, settings: Optimization) -> str:
+    """The `body_response` block that would let the front run on this problem: its
+    excitation, and its body where no body but the powertrain moves (no default body)."""
+    names = list(problem.excitations)
+    excitation = names[0] if len(names) == 1 else "<one of the file's excitations>"
+    if not names:
+        excitation = "<name>"
+    free = problem.variant(settings.variant).free
+    moving = [b for b, dofs in free.items() if b != problem.powertrain and dofs]
+    body = "" if moving else f", body: {problem.powertrain}"
+    return f"body_response: {{weight: 0, excitation: {excitation}{body}}}"
+
+
+def _pareto_settings(settings: Optimization, problem: Problem) -> Optimization:
     """min F1 with F2 / F2_0 <= epsilon, a parameter: the epsilon-constraint NLP."""
     response = settings.criterion(BodyResponse)
     if response is None:
         raise InputError(
             [
                 "optimization.objective.body_response.excitation: the Pareto front of F1 and F2 "
-                "needs an excitation for the body response; write `body_response: {weight: 0, "
-                "excitation: <one of the file's excitations>}` under optimization.objective"
+                "needs an excitation for the body response; write "
+                f"`{_response_block(problem, settings)}` under optimization.objective"
+                + (
+                    ""
+                    if problem.excitations
+                    else ", and an excitation of that name under `excitations`"
+                )
             ]
         )
     decoupling = settings.criterion(Decoupling)  # its per-mode weights kept: F1 as defined
@@ -324,7 +342,7 @@ def prepare(
         )
     settings = settings_of(problem, solver)
     if bound_response:
-        settings = _pareto_settings(settings)
+        settings = _pareto_settings(settings, problem)
     if mode_order:
         _check_mode_order(problem, settings, mode_order)
         settings = replace(settings, mode_order=tuple(mode_order))
