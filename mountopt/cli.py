@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import click
 
 from . import __version__
-from .errors import InputError, WriteError
+from .errors import InputError, WriteError, unknown_name
 
 if TYPE_CHECKING:
     from .model import System
@@ -1075,8 +1075,8 @@ def static_command(
     if case_name is not None:
         cases = tuple(c for c in cases if c.name == case_name)
         if not cases:
-            known = ", ".join(c.name for c in loaded.load_cases)
-            raise InputError([f"--case: unknown load case '{case_name}' (known: {known})"])
+            known = [c.name for c in loaded.load_cases]
+            raise InputError([f"--case: {unknown_name('load case', case_name, known)}"])
     with _results(_out(out, problem), problem) as results:  # --out is checked before any work
         system = build_system(loaded, variant)
         _warn(held_loads(system, cases))

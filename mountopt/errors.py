@@ -25,6 +25,22 @@ class InputError(Exception):
         return InputError(_renamed(message, fields) for message in self.messages)
 
 
+def did_you_mean(word: str, allowed: Iterable[str]) -> str:
+    """` (did you mean 'x'?)` for the likely typo of `word` among `allowed`, or ''."""
+    import difflib  # only for a message: not on every command's start
+
+    close = difflib.get_close_matches(word[:100], list(allowed), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def unknown_name(kind: str, name: str, known: Iterable[str], none: str = "none defined") -> str:
+    """`unknown <kind> '<name>' (did you mean 'x'?) (known: a, b)`: a name that names
+    nothing, with the likely typo's correction."""
+    names = [str(k) for k in known]
+    listed = ", ".join(names) or none
+    return f"unknown {kind} '{name}'{did_you_mean(name, names)} (known: {listed})"
+
+
 class WriteError(Exception):
     """The results could not be written (a full disk, an I/O error); the output folder is
     left as it was. The CLI prints the message and exits with code 3."""

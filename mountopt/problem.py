@@ -12,7 +12,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, unknown_name
 
 GROUND = "ground"
 DIRECTIONS: tuple[str, ...] = ("x", "y", "z", "rx", "ry", "rz")
@@ -240,8 +240,8 @@ class Problem:
         for variant in self.variants:
             if variant.name == name:
                 return variant
-        known = ", ".join(v.name for v in self.variants)
-        raise InputError([f"variant: unknown variant '{name}' (the problem defines: {known})"])
+        known = [v.name for v in self.variants]
+        raise InputError([f"variant: {unknown_name('variant', name, known)}"])
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ import yaml
 from builders import OEM_PATH, edited_oem, oracle_input
 from conftest import run_cli
 from exudyn_oracle import exudyn_frequencies
+from hardening import invoke
 
 from mountopt.errors import InputError
 from mountopt.schema import load_problem
@@ -173,3 +174,38 @@ def test_the_fronts_missing_response_message_gives_a_block_that_runs(tmp_path, t
     document["optimization"]["objective"].update(block)
     path.write_text(yaml.safe_dump(document, sort_keys=False))
     prepare(load_problem(path), bound_response=True)  # no error: the front can be traced
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (
+            ("isolation", OEM_PATH, "--excitation", "idel"),
+            "--excitation: unknown excitation 'idel' (did you mean 'idle'?) "
+            "(known: idle, idle_to_drive)",
+        ),
+        (
+            ("modes", OEM_PATH, "--variant", "12dfo"),
+            "--variant: unknown variant '12dfo' (did you mean '12dof'?)",
+        ),
+        (
+            ("sweep", OEM_PATH, "--mounts", "left,rigth"),
+            "--mounts: unknown mount 'rigth' (did you mean 'right'?)",
+        ),
+        (
+            ("frf", OEM_PATH, "--excitation", "idl"),
+            "--excitation: unknown excitation 'idl' (did you mean 'idle'?)",
+        ),
+        (
+            ("static", OEM_PATH, "--case", "curbb"),
+            "--case: unknown load case 'curbb' (did you mean 'curb'?)",
+        ),
+    ],
+    ids=["isolation excitation", "variant", "sweep mounts", "frf excitation", "load case"],
+)
+def test_a_misspelt_name_on_the_command_line_gets_a_did_you_mean(args, expected):
+    """File fields suggested the likely name; the flags that take the file's names listed
+    the known ones and suggested none."""
+    run = invoke(*args)
+    assert run.exit_code == 2 and run.exception is None
+    assert expected in run.stderr, run.stderr

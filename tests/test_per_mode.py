@@ -331,8 +331,8 @@ BAD = {
         "    stiffness_ratios: [{mount: lefty, ratio: u/w, lower: 0.5}]\n",
         None,
         (),
-        "optimization.constraints.stiffness_ratios[0].mount: unknown mount 'lefty' (known: left, "
-        "right, rear,",
+        "optimization.constraints.stiffness_ratios[0].mount: unknown mount 'lefty' (did you mean "
+        "'left'?) (known: left, right, rear,",
     ),
     "a ratio of one axis": (
         "    stiffness_ratios: [{mount: left, ratio: u/u, lower: 0.5}]\n",

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..analysis.isolation import load_grid
 from ..analysis.response import frequency_responses, translation_rows
-from ..errors import InputError
+from ..errors import InputError, unknown_name
 from ..problem import Excitation
 from ..schema.fields import Name, NonNegativeNumber, StrictModel
 from ..units import to_mm
@@ -96,8 +96,7 @@ class BodyResponse(Criterion):
         if block.excitation is None:
             errors.append(context.error(("excitation",), "required when the weight is above 0"))
         elif block.excitation not in context.excitations:
-            known = ", ".join(context.excitations) or "none defined"
-            message = f"unknown excitation '{block.excitation}' ({known})"
+            message = unknown_name("excitation", block.excitation, context.excitations)
             errors.append(context.error(("excitation",), message))
         elif not isinstance(context.excitations[block.excitation], Excitation):
             message = (
@@ -123,8 +122,7 @@ class BodyResponse(Criterion):
             )
             errors.append(context.error(("body",), message))
         elif body not in context.bodies:
-            known = ", ".join(context.bodies)
-            errors.append(context.error(("body",), f"unknown body '{body}' (known: {known})"))
+            errors.append(context.error(("body",), unknown_name("body", body, context.bodies)))
         elif not context.free.get(body):
             message = f"'{body}' has no free DOF in variant '{context.variant}': it cannot move"
             errors.append(context.error(("body",), message))

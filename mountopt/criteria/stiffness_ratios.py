@@ -32,7 +32,7 @@ from typing import Any, ClassVar
 import casadi as ca
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, unknown_name
 from ..problem import LOCAL_AXES
 from ..schema.fields import Name, NonNegativeNumber, StrictModel
 from ..units import to_n_per_mm
@@ -138,9 +138,7 @@ def _ratio(index: int, spec: StiffnessRatioIn, context: Conversion) -> tuple[Rat
 
     mount = context.mounts.get(spec.mount)
     if mount is None:
-        return None, error(
-            "mount", f"unknown mount '{spec.mount}' (known: {', '.join(context.mounts)})"
-        )
+        return None, error("mount", unknown_name("mount", spec.mount, context.mounts))
     axes = parse_ratio(spec.ratio)
     if axes is None:
         return None, error(

@@ -31,7 +31,7 @@ import numpy as np
 from pydantic import Field
 
 from ..analysis.isolation import SpeedResponse
-from ..errors import InputError
+from ..errors import InputError, did_you_mean, unknown_name
 from ..problem import Excitation, OrderExcitation
 from ..schema.fields import Name, NonNegativeNumber, StrictModel
 from .base import (
@@ -73,7 +73,8 @@ def chosen_elements(
     unknown = [n for n in names if n not in context.mounts]
     if unknown:
         known = ", ".join(context.mounts)
-        message = f"unknown mount(s) {', '.join(unknown)} (known: {known})"
+        named = ", ".join(f"{name}{did_you_mean(name, context.mounts)}" for name in unknown)
+        message = f"unknown mount(s) {named} (known: {known})"
         raise InputError([context.error(where, message)])
     if not names:
         raise InputError([context.error(where, "name at least one mount")])
@@ -82,8 +83,8 @@ def chosen_elements(
 
 def excitation_of(context: Conversion, name: str) -> Excitation | OrderExcitation:
     if name not in context.excitations:
-        known = ", ".join(context.excitations) or "none defined"
-        raise InputError([context.error(("excitation",), f"unknown excitation '{name}' ({known})")])
+        message = unknown_name("excitation", name, context.excitations)
+        raise InputError([context.error(("excitation",), message)])
     excitation = context.excitations[name]
     still = moves_nothing(excitation, context)
     if still:

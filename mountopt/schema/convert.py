@@ -15,7 +15,7 @@ import numpy as np
 from .. import limits, solvers
 from ..criteria import REGISTRY
 from ..criteria.base import Conversion, Section
-from ..errors import InputError
+from ..errors import InputError, did_you_mean, unknown_name
 from ..io.yaml import Document, shown
 from ..problem import (
     DIRECTIONS,
@@ -46,7 +46,6 @@ from ..units import FILE_UNITS, MM, N_PER_MM, STANDARD_GRAVITY
 from . import forms
 from .dynamics import hydraulic_warning, mount_dynamics, table_loss_warning, table_stiffness_warning
 from .excitations import excitations as excitation_blocks
-from .fields import did_you_mean
 from .messages import located
 from .models import (
     LimitsIn,
@@ -87,7 +86,7 @@ def _check_names(document: ProblemIn) -> Problems:
                 errors.append(
                     (
                         ("mounts", index, "connects", end),
-                        f"unknown body '{body}' (known: {', '.join(sorted(bodies))}, {GROUND})",
+                        unknown_name("body", body, [*sorted(bodies), GROUND]),
                     )
                 )
         if mount.connects[0] == mount.connects[1]:
@@ -117,7 +116,7 @@ def _check_names(document: ProblemIn) -> Problems:
             errors.append(
                 (
                     ("reference", name),
-                    f"unknown variant '{name}' (known: {', '.join(sorted(variant_names))})",
+                    unknown_name("variant", name, sorted(variant_names)),
                 )
             )
     return errors
@@ -834,7 +833,7 @@ def _optimization(
     variant_names = [v.name for v in variants]
     variant = spec.variant if spec.variant is not None else variant_names[0]
     if variant not in variant_names:
-        message = f"unknown variant '{variant}' (known: {', '.join(variant_names)})"
+        message = unknown_name("variant", variant, variant_names)
         return None, [*messages, located(document, ("optimization", "variant"), message)]
     free = next(v for v in variants if v.name == variant).free
     powertrain = _powertrain(parsed, bodies)

@@ -12,6 +12,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_valida
 from pydantic_core import PydanticCustomError
 
 from .. import limits
+from ..errors import did_you_mean
 from ..io.yaml import shown, type_name
 from ..limits import Domain
 from ..rotations import SEQUENCES
@@ -178,14 +179,6 @@ Load3 = Annotated[tuple[float, float, float], vector(3, domain=limits.LOAD)]
 LossFactor = Annotated[float, in_domain(limits.LOSS_FACTOR)]
 Frequency = Annotated[float, in_domain(limits.FREQUENCY)]
 ExcitationFrequency = Annotated[float, in_domain(limits.RESPONSE_FREQUENCY)]  # of a load
-
-
-def did_you_mean(word: str, allowed: list[str] | tuple[str, ...]) -> str:
-    """` (did you mean 'x'?)` for the likely typo of `word` among `allowed`, or ''."""
-    import difflib  # only for a message: not on every command's start
-
-    close = difflib.get_close_matches(word[:100], list(allowed), n=1)
-    return f" (did you mean '{close[0]}'?)" if close else ""
 
 
 class StrictModel(BaseModel):

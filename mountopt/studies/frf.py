@@ -15,7 +15,7 @@ import numpy as np
 from .. import limits
 from ..analysis.modal import analyse, body_modes
 from ..analysis.response import element_forces, frequency_responses, load_vector
-from ..errors import InputError
+from ..errors import InputError, unknown_name
 from ..model import System, build_system
 from ..problem import DIRECTIONS, Excitation, Mount, Problem
 from ..units import to_mm
@@ -48,8 +48,8 @@ class FrfStudy:
 def named_excitation(problem: Problem, name: str):
     """The problem's excitation `name`, or an error naming the known ones."""
     if name not in problem.excitations:
-        known = ", ".join(problem.excitations) or "none in the file"
-        raise InputError([f"excitation: unknown excitation '{name}' (known: {known})"])
+        message = unknown_name("excitation", name, problem.excitations, "none in the file")
+        raise InputError([f"excitation: {message}"])
     return problem.excitations[name]
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import limits
 from ..analysis.modal import analyse, body_modes, mac, require_held
-from ..errors import InputError
+from ..errors import InputError, did_you_mean
 from ..model import System, build_system
 from ..parallel import Executor, InProcess
 from ..problem import LOCAL_AXES, Problem
@@ -55,7 +55,7 @@ def check_choices(
     chosen, known = tuple(dict.fromkeys(chosen)), list(known)  # each once, in the given order
     unknown = [c for c in chosen if c not in known]
     if unknown:
-        names = ", ".join(map(repr, unknown))
+        names = ", ".join(f"{name!r}{did_you_mean(name, known)}" for name in unknown)
         raise InputError([f"{option}: unknown {what} {names} (known: {', '.join(known)})"])
     if not chosen:
         raise InputError([f"{option}: choose at least one {what}"])
