@@ -209,3 +209,18 @@ def test_a_misspelt_name_on_the_command_line_gets_a_did_you_mean(args, expected)
     run = invoke(*args)
     assert run.exit_code == 2 and run.exception is None
     assert expected in run.stderr, run.stderr
+
+
+def test_the_modes_table_of_a_one_dof_variant_has_no_blank_title_line(tmp_path):
+    """A body with one free DOF has no group title (its column reads `engine.z`): the line of
+    titles above the header was printed blank, a second empty line before the table."""
+    document = yaml.safe_load(OWN_ENGINE)
+    document["variants"] = {"bounce": {"free": {"engine": ["z"]}}}
+    path = tmp_path / "bounce.yaml"
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    run = invoke("modes", path)
+    assert run.exit_code == 0, run.stderr
+    lines = run.stdout.splitlines()
+    header = next(k for k, line in enumerate(lines) if line.startswith("mode "))
+    assert lines[header - 1] == "" and lines[header - 2].startswith("variant bounce: 1 DOF")
+    assert lines[header].split()[-1] == "engine.z"

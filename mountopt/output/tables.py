@@ -26,7 +26,7 @@ def text_table(
         if widened == header:
             break
         header = widened  # a title wider than its columns widens their last one
-    if groups:
+    if any(title for title, _ in groups):  # no line of blank titles
         lines.insert(0, _group_line(_spans(lines[1]), groups))
     return "\n".join(line.rstrip() for line in lines)
 
