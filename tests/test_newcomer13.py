@@ -224,3 +224,27 @@ def test_the_modes_table_of_a_one_dof_variant_has_no_blank_title_line(tmp_path):
     header = next(k for k, line in enumerate(lines) if line.startswith("mode "))
     assert lines[header - 1] == "" and lines[header - 2].startswith("variant bounce: 1 DOF")
     assert lines[header].split()[-1] == "engine.z"
+
+
+@pytest.mark.parametrize(
+    ("response_weight", "tail"),
+    [(0, "so nothing is optimized"), (1, "only the other objective terms")],
+)
+def test_a_single_dof_variant_warns_that_f1_cannot_move(tmp_path, response_weight, tail):
+    """With one free DOF the one mode is all of the motion: every design decouples it fully,
+    so F1 was 0 -> 0 and a solve took 0 iterations, without a word. The closed form: the
+    energy fraction of a one-DOF mode in that DOF is 1, checked on a design off the start."""
+    document = yaml.safe_load(OWN_ENGINE)
+    document["variants"] = {"bounce": {"free": {"engine": ["z"]}}}
+    document["optimization"]["variant"] = "bounce"
+    document["optimization"]["objective"]["body_response"]["weight"] = response_weight
+    path = tmp_path / "bounce.yaml"
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    problem = load_problem(path)
+    (warning,) = [w for w in problem.warnings if w.startswith("optimization.variant")]
+    assert "'bounce' frees a single DOF" in warning and tail in warning
+    document["mounts"][0]["stiffness"] = [130, 200, 260]
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    run = invoke("modes", path, "--variant", "bounce", "--json")
+    (mode,) = json.loads(run.stdout)["modes"]
+    assert mode["decoupling"] == 1.0

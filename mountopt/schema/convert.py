@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .. import limits, solvers
-from ..criteria import REGISTRY
+from ..criteria import REGISTRY, Decoupling
 from ..criteria.base import Conversion, Section
 from ..errors import InputError, did_you_mean, unknown_name
 from ..io.yaml import Document, shown
@@ -916,6 +916,18 @@ def _infeasibility_warnings(
     ]
     warnings += _held_variable_warnings(optimization.variables)
     objective = [c for c in optimization.criteria if c.section is Section.OBJECTIVE]
+    single = sum(map(len, free.values())) == 1
+    others_weigh = any(c.weighs(modes) for c in objective if not isinstance(c, Decoupling))
+    if single and any(isinstance(c, Decoupling) and c.weighs(modes) for c in objective):
+        warnings.append(
+            f"optimization.variant: '{optimization.variant}' frees a single DOF, so its one mode "
+            "is all of the motion and fully decoupled in every design (F1 = 0): "
+            + (
+                "only the other objective terms and the constraints shape the design"
+                if others_weigh
+                else "no other objective term has a weight above 0, so nothing is optimized"
+            )
+        )
     if not any(c.weighs(modes) for c in objective):
         warnings.append(
             "optimization.objective: every weight is 0, so nothing is optimized: a solve "
