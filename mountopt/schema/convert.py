@@ -550,10 +550,10 @@ DESIGN_FIELDS = (
     "attachment_stiffness",
     "orientation.euler_deg",
 )
-DESIGN_PATH = re.compile(
+DESIGN_PATH = re.compile(  # \Z: `$` would take a path with a final line break
     r"^mounts\.(?P<mount>[^.]+)\.(?P<field>"
     + "|".join(re.escape(f) for f in DESIGN_FIELDS)
-    + r")(?:\.(?P<part>[^.]+))?$"
+    + r")(?:\.(?P<part>[^.]+))?\Z"
 )
 DESIGN_COMPONENTS = {
     "position": ("x", "y", "z"),

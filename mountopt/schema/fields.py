@@ -17,7 +17,7 @@ from ..limits import Domain
 from ..rotations import SEQUENCES
 
 UNKNOWN_KEY = "unknown_key"  # its error's context holds the key: its line is the key's own
-NAME_PATTERN = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_-]*$")
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]*")  # whole names: `$` takes a final "\n"
 # embeddings, overrides and isolates (U+202A-U+202E, U+2066-U+2069)
 BIDI_CONTROLS = frozenset(map(chr, [*range(0x202A, 0x202F), *range(0x2066, 0x206A)]))
 
@@ -102,7 +102,7 @@ def sequence(value: Any) -> str:
 
 
 def name(value: Any) -> str:
-    if not isinstance(value, str) or not NAME_PATTERN.match(value):
+    if not isinstance(value, str) or not NAME_PATTERN.fullmatch(value):
         raise ValueError(
             "expected a name of letters, digits, '_' or '-' (no dots or spaces), "
             f"got {shown(value)}"

@@ -18,7 +18,8 @@ def format_path(location: tuple) -> str:
         if isinstance(part, int):
             text += f"[{part}]"
         else:
-            text += f".{part}" if text else str(part)
+            shown = str(part) if str(part).isprintable() else repr(part)  # a key's line break
+            text += f".{shown}" if text else shown
     return text
 
 
