@@ -79,6 +79,12 @@ def _warn(messages: list[str]) -> None:
         click.echo(f"warning: {message}", err=True)
 
 
+def _refuse(messages: list[str]) -> None:
+    """Bad input found after the file was read: exit 2 with each message, nothing written."""
+    if messages:
+        raise InputError(messages)
+
+
 def _system_warnings(system: System) -> list[str]:
     from .analysis.modal import rigid_motion_shares, unheld_directions
 
@@ -960,6 +966,7 @@ def frf(
     bounds = frf_study.parse_range(frequency_range)
     _warn(_excitation_outside_range(loaded, excitation, bounds))
     _warn(frf_study.loss_factor_warnings(loss_factor))
+    _refuse(output.frf_figure_clashes(loaded.body_names))
     with _results(_out(out, problem), problem, family=output.FRF_FIGURES) as results:
         study = frf_study.frequency_response(
             loaded,
@@ -1026,6 +1033,7 @@ def isolation(
     _warn(_held_excitation_loads(loaded, excitation, _names(variants)))
     _warn(_zero_excitation_loads(loaded, excitation))
     _warn(isolation_study.powertrain_second(loaded))
+    _refuse(output.figure_clashes(excitation, loaded.powertrain))
     # Its figures, some drawn only where there is something to draw: a rerun that draws fewer
     # leaves none of the earlier run's.
     figures = tuple(output.figure_names(excitation, loaded.powertrain).values())

@@ -3,7 +3,9 @@ run that share a file, ... Each defect's test failed before its fix."""
 
 from __future__ import annotations
 
-from builders import edited_oem
+import pytest
+import yaml
+from builders import OEM_PATH, edited_oem
 from hardening import assert_input_error, invoke
 
 
@@ -12,6 +14,22 @@ def _mount_named(name: str):
         document["mounts"][3]["name"] = name  # left_front, which no other block names
 
     return change
+
+
+def _renamed(old: str, new: str) -> str:
+    """oem.yaml with its body `old` named `new`: the keys under `bodies`, `free` and `loads`,
+    and every value that names it."""
+
+    def rename(value, parent=None):
+        if isinstance(value, dict):
+            keyed = parent in ("bodies", "free", "loads")
+            return {new if keyed and k == old else k: rename(v, k) for k, v in value.items()}
+        if isinstance(value, list):
+            return [rename(v, parent) for v in value]
+        return new if value == old else value
+
+    document = yaml.safe_load(OEM_PATH.read_text())
+    return yaml.safe_dump(rename(document), sort_keys=False)
 
 
 def test_a_name_that_ends_in_a_line_break_is_refused(tmp_path):
@@ -50,3 +68,43 @@ def test_a_design_path_that_ends_in_a_line_break_is_refused(tmp_path):
     problem.write_text(edited_oem(change))
     run = invoke("check", problem)
     assert_input_error(run, "optimization.variables[3].path: unknown path")
+
+
+def test_frf_of_a_body_named_forces_is_refused_before_its_figure_overwrites_the_forces(tmp_path):
+    """The car body named `forces`: its response figure frf_forces.png and the element forces'
+    were one file, the last drawn kept, and the output said 'wrote ..., frf_forces.png,
+    frf_forces.png'. Refused, naming the body, nothing written."""
+    problem = tmp_path / "p.yaml"
+    problem.write_text(_renamed("body", "forces"))
+    out = tmp_path / "out"
+    run = invoke("frf", problem, "--excitation", "idle", "--points", "5", "--out", out)
+    assert_input_error(run, "bodies.forces: ", "frf_forces.png")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("name", ["db", "forces"])
+def test_isolation_of_a_powertrain_named_like_one_of_its_figures_is_refused(tmp_path, name):
+    """The engine named `db`: isolation_<excitation>_db.png was both its CG response and the
+    isolation in dB (one lost); `forces` the same with the element forces."""
+    problem = tmp_path / "p.yaml"
+    problem.write_text(_renamed("engine", name))
+    out = tmp_path / "out"
+    run = invoke(
+        "isolation", problem, "--excitation", "idle_to_drive", "--points", "3", "--out", out
+    )
+    assert_input_error(run, f"bodies.{name}: ", f"isolation_idle_to_drive_{name}.png")
+    assert not out.exists()
+
+
+def test_a_body_named_forces_elsewhere_runs_frf_and_isolation(tmp_path):
+    """The car body may be named `forces` for isolation (its figures are the powertrain's),
+    and the engine `db` for frf."""
+    out = tmp_path / "out"
+    for name, text, command in (
+        ("forces", _renamed("body", "forces"), ("isolation", "--excitation", "idle_to_drive")),
+        ("db", _renamed("engine", "db"), ("frf", "--excitation", "idle")),
+    ):
+        problem = tmp_path / f"{name}.yaml"
+        problem.write_text(text)
+        run = invoke(command[0], problem, *command[1:], "--points", "3", "--out", out)
+        assert run.exit_code == 0, run.stderr

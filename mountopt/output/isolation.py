@@ -194,6 +194,18 @@ def figure_names(excitation: str, powertrain: str) -> dict[str, str]:
     }
 
 
+def figure_clashes(excitation: str, powertrain: str) -> list[str]:
+    """The powertrain named after another figure's kind (`db`, `forces`): its CG figure,
+    isolation_<excitation>_<powertrain>.png, would be that figure's file."""
+    names = figure_names(excitation, powertrain)
+    return [
+        f"bodies.{powertrain}: isolation draws the powertrain's CG response as "
+        f"{names['cg']}, which is also the file of its figure of {shows}: rename the body"
+        for kind, shows in (("forces", "the element forces"), ("db", "the isolation in dB"))
+        if names[kind] == names["cg"]
+    ]
+
+
 def write_isolation(study: IsolationStudy, problem: Problem, out: Path) -> list[Path]:
     """isolation_<excitation>.csv and, over a speed range, three figures against rpm: the
     element forces, the isolation in dB, and the powertrain's CG response."""

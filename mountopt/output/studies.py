@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -287,7 +288,18 @@ def write_sobol(result: SobolResult, out: Path) -> list[Path]:
 # as file patterns: a result set replaces them all, so a rerun that draws fewer leaves none
 SWEEP_FIGURES = ("sweep_*.png",)
 FRF_FIGURES = ("frf_*.png",)
+FRF_FORCES_FIGURE = "frf_forces.png"
 FORCE_PANELS = 12  # element forces drawn in frf_forces.png
+
+
+def frf_figure_clashes(body_names: Sequence[str]) -> list[str]:
+    """A body whose response figure, frf_<body>.png, would be the element forces' file."""
+    return [
+        f"bodies.{body}: frf draws each body's response as frf_<body>.png, and "
+        f"{FRF_FORCES_FIGURE} is the figure of the element forces: rename the body"
+        for body in body_names
+        if f"frf_{body}.png" == FRF_FORCES_FIGURE
+    ]
 
 
 def largest_forces(forces: dict[str, dict], count: int) -> dict[str, dict]:
@@ -334,5 +346,5 @@ def write_frf(study: FrfStudy, problem: Problem, out: Path) -> list[Path]:
         title += f"\nthe {FORCE_PANELS} elements with the largest peak force (frf.csv has all)"
     if forces:
         ylabels = dict.fromkeys(forces, "|force| (N)")
-        figures.append((title, forces, ylabels, out / "frf_forces.png"))
+        figures.append((title, forces, ylabels, out / FRF_FORCES_FIGURE))
     return written + plots.draw_all([(plots.response_chart, figure) for figure in figures])
