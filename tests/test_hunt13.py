@@ -3,6 +3,10 @@ run that share a file, ... Each defect's test failed before its fix."""
 
 from __future__ import annotations
 
+import json
+import re
+
+import numpy as np
 import pytest
 import yaml
 from builders import OEM_PATH, edited_oem
@@ -108,3 +112,49 @@ def test_a_body_named_forces_elsewhere_runs_frf_and_isolation(tmp_path):
         problem.write_text(text)
         run = invoke(command[0], problem, *command[1:], "--points", "3", "--out", out)
         assert run.exit_code == 0, run.stderr
+
+
+def _cells(table: str, column: str) -> list[str]:
+    """The cells of a text table's column, by its header (columns split on two blanks)."""
+    lines = table.splitlines()
+    start = next(k for k, line in enumerate(lines) if column in re.split(r"\s{2,}", line.strip()))
+    index = re.split(r"\s{2,}", lines[start].strip()).index(column)
+    rows = [re.split(r"\s{2,}", line.strip()) for line in lines[start + 2 :]]
+    return [row[index] for row in rows if len(row) > index]
+
+
+def test_frf_states_where_a_peak_below_1_hz_lies(tmp_path):
+    """`--range 0.001:0.01` (frf takes 1e-3 Hz and up): the table's 'at (Hz)' read 0.00 and
+    0.01 for peaks at 0.001 and 0.0055 Hz."""
+    problem = tmp_path / "p.yaml"
+    problem.write_text(edited_oem(lambda _: None))
+    args = ("frf", problem, "--excitation", "idle", "--range", "0.001:0.01", "--points", "3")
+    table = invoke(*args, "--out", tmp_path / "a").stdout
+    document = json.loads(invoke(*args, "--out", tmp_path / "b", "--json").stdout)
+    shown = [float(cell) for cell in _cells(table, "at (Hz)")]
+    exact = [p["frequency_hz"] for v in document["variants"] for p in v["peaks"].values()]
+    assert len(shown) == len(exact) > 0
+    assert set(exact) <= {0.001, 0.0055, 0.01}
+    np.testing.assert_allclose(shown, exact, rtol=1e-3)
+
+
+def test_isolation_states_the_frequency_and_speed_of_a_slow_excitation(tmp_path):
+    """A single frequency of 0.001 Hz read '@ 0.00 Hz'; an order over 0.06-0.3 rpm '@ 0 rpm'."""
+
+    def change(document):
+        document["excitations"]["slow"] = {
+            "frequency_hz": 0.001,
+            "loads": {"engine": {"force": [0, 0, 100]}},
+        }
+        document["excitations"]["idle_to_drive"]["rpm"] = [0.06, 0.3]
+
+    problem = tmp_path / "p.yaml"
+    problem.write_text(edited_oem(change))
+    out = ("--out", tmp_path / "out")
+    single = invoke("isolation", problem, "--excitation", "slow", "--variants", "6dof", *out)
+    assert single.exit_code == 0, single.stderr
+    assert "@ 0.001 Hz" in single.stdout and "0.00 Hz" not in single.stdout
+    order = invoke("isolation", problem, "--excitation", "idle_to_drive", "--points", "2", *out)
+    assert order.exit_code == 0, order.stderr
+    speeds = {float(s) for s in re.findall(r"@ ([0-9.e+-]+) rpm", order.stdout)}
+    assert speeds and speeds <= {0.06, 0.3}, order.stdout

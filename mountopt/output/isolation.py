@@ -13,7 +13,7 @@ from ..studies.isolation import IsolationStudy
 from ..units import to_mm
 from . import plots
 from .files import csv_text, write_atomic
-from .tables import text_table
+from .tables import grid_point, text_table
 
 
 def _finite(values) -> list[float | None]:
@@ -82,8 +82,8 @@ def isolation_document(study: IsolationStudy) -> dict:
 
 def _at(study: IsolationStudy, index: int) -> str:
     if study.rpm is not None:
-        return f"{study.rpm[index]:.0f} rpm"
-    return f"{study.frequencies_hz[index]:.2f} Hz"
+        return f"{grid_point(study.rpm[index], 0)} rpm"
+    return f"{grid_point(study.frequencies_hz[index], 2)} Hz"
 
 
 FIXED_SIDE_NOTE = (

@@ -15,7 +15,7 @@ from ..studies.sweep import SweepResult, sweep_rows
 from ..units import MM, to_mm
 from . import plots
 from .files import csv_text, write_atomic
-from .tables import text_table
+from .tables import grid_point, text_table
 
 
 def _array(values) -> list:
@@ -204,7 +204,12 @@ def format_frf(study) -> str:
     for variant in document["variants"]:
         for key, peak in variant["peaks"].items():
             rows.append(
-                [variant["variant"], key, f"{peak['frequency_hz']:.2f}", f"{peak['amplitude']:.4g}"]
+                [
+                    variant["variant"],
+                    key,
+                    grid_point(peak["frequency_hz"], 2),
+                    f"{peak['amplitude']:.4g}",
+                ]
             )
     return "\n".join([*lines, text_table(["variant", "DOF", "at (Hz)", "peak"], rows)]) + "\n"
 

@@ -85,3 +85,11 @@ def markdown_text(text: str) -> str:
 def optional(value: float | None, spec: str, scale: float = 1.0) -> str:
     """A number formatted, or '-' where there is none."""
     return "-" if value is None else format(scale * value, spec)
+
+
+def grid_point(value: float, decimals: int) -> str:
+    """A point of a frequency or speed grid with `decimals` decimals, or three significant
+    digits where those decimals would leave fewer (0.001 Hz is not '0.00')."""
+    if 0 < abs(value) < 10.0 ** (2 - decimals):
+        return f"{value:.3g}"
+    return f"{value:.{decimals}f}"
