@@ -158,3 +158,33 @@ def test_isolation_states_the_frequency_and_speed_of_a_slow_excitation(tmp_path)
     assert order.exit_code == 0, order.stderr
     speeds = {float(s) for s in re.findall(r"@ ([0-9.e+-]+) rpm", order.stdout)}
     assert speeds and speeds <= {0.06, 0.3}, order.stdout
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "shown"),
+    [
+        ("  curb:        {gravity", "  off:         {gravity", "'off'"),
+        ("min_separation_hz: 1.0", "min_separation_hz: 1.0\n    static_limits: yes", "'yes'"),
+        ("  solver: {options: {}}", "  solver: {options: {}}\n  frame: No", "'No'"),
+    ],
+)
+def test_a_boolean_only_yaml_1_1_reads_is_refused_as_such(tmp_path, old, new, shown):
+    """PyYAML reads `yes`, `no`, `on` and `off` as true and false (YAML 1.1); YAML 1.2 reads
+    them as text. A load case named `off` read "load_cases[0]: expected a name ..., got
+    False": the file says off. As the numbers only YAML 1.1 reads, they are refused by line."""
+    text = OEM_PATH.read_text(encoding="utf-8")
+    assert old in text
+    problem = tmp_path / "p.yaml"
+    problem.write_text(text.replace(old, new, 1), encoding="utf-8")
+    run = invoke("check", problem)
+    assert_input_error(run, f"{shown} is true/false only in YAML 1.1", "(line ")
+    assert "got False" not in run.stderr and "got True" not in run.stderr
+
+
+def test_true_false_and_quoted_yes_stay_what_they_are(tmp_path):
+    text = OEM_PATH.read_text(encoding="utf-8").replace("  curb:   ", "  'off':  ", 1)
+    problem = tmp_path / "p.yaml"
+    problem.write_text(text, encoding="utf-8")
+    run = invoke("static", problem, "--case", "off", "--variant", "6dof", "--out", tmp_path / "o")
+    assert run.exit_code == 0, run.stderr
+    assert "case off:" in run.stdout

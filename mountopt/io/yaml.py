@@ -41,6 +41,8 @@ _NUMBER_TAGS = {f"{_TAG}int", f"{_TAG}float"}
 _YAML11_ONLY_NUMBER = re.compile(
     r"[-+]?(?:[0-9.]*[_:][0-9_:.]*|0[0-7_]+|0b[01_]+)(?:[eE][-+]?[0-9]+)?"
 )
+_BOOL = f"{_TAG}bool"
+_YAML12_BOOLEANS = {"true", "True", "TRUE", "false", "False", "FALSE"}  # yes, on, ...: YAML 1.1
 MAX_DEPTH = 64  # nesting levels; a problem file needs about six
 _BOM = "\ufeff"  # a UTF-8 byte order mark, as some editors save files
 
@@ -141,6 +143,12 @@ class _Reader:
                 f"{shown(node.value)} is a number only in YAML 1.1 (digit groups, base 60, "
                 "binary or a leading-zero octal), which reads it otherwise than YAML 1.2: write "
                 "the number plainly, without '_', ':', '0b' or a leading 0",
+            )
+        if plain and node.tag == _BOOL and node.value not in _YAML12_BOOLEANS:
+            raise self.fail(
+                node,
+                f"{shown(node.value)} is true/false only in YAML 1.1 (yes, no, on, off), and text "
+                "in YAML 1.2: write true or false, or quote it as a name",
             )
         try:
             return self.loader.construct_object(node)
