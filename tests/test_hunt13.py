@@ -188,3 +188,38 @@ def test_true_false_and_quoted_yes_stay_what_they_are(tmp_path):
     run = invoke("static", problem, "--case", "off", "--variant", "6dof", "--out", tmp_path / "o")
     assert run.exit_code == 0, run.stderr
     assert "case off:" in run.stdout
+
+
+MATHTEXT_NAME = r"OEM $x_$ and $\frac$, at $10 and $20"
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ("frf", "--excitation", "idle", "--points", "3"),
+        ("isolation", "--excitation", "idle_to_drive", "--points", "3"),
+        ("tra",),
+        ("compare",),
+        ("sweep", "--factors", "0.5,2", "--mounts", "left", "--directions", "w"),
+        ("sensitivity",),
+        ("robustness", "--samples", "4"),
+        ("pareto", "--points", "2"),
+        ("solve", "--local"),
+    ],
+    ids=lambda command: command[0],
+)
+def test_a_problem_name_with_dollar_signs_is_drawn_as_text(tmp_path, command):
+    """matplotlib reads `$...$` in a title as mathtext: a name such as 'OEM $x_$' failed to
+    parse (ParseSyntaxException, exit 3, nothing written), and '$10 and $20' set '10 and '
+    in math italics. The titles are text."""
+
+    def change(document):
+        document["name"] = MATHTEXT_NAME
+
+    problem = tmp_path / "p.yaml"
+    problem.write_text(edited_oem(change))
+    out = tmp_path / "out"
+    run = invoke(command[0], problem, *command[1:], "--out", out)
+    assert run.exit_code == 0, run.stderr
+    assert "Exception" not in run.stderr
+    assert all(p.stat().st_size > 0 for p in out.glob("*.png")) and any(out.glob("*.png"))

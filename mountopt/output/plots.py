@@ -37,6 +37,8 @@ def _subplots(*grid, figsize, squeeze=True):
 
 
 Jobs = list[tuple[Callable[..., Path], tuple]]
+# A title holds the problem's name, free text: never mathtext (`$x_$` failed to parse)
+TITLE = {"fontsize": 10, "parse_math": False}
 
 
 class FigureWorker:
@@ -197,7 +199,7 @@ def decoupling_chart(
     axes.set_xticks(positions, [f"mode {d}" for d in directions])
     axes.set_ylabel("decoupling rate (%)")
     axes.set_ylim(0, 112)
-    axes.set_title(title, fontsize=10)
+    axes.set_title(title, **TITLE)
     axes.legend(
         loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=len(series), fontsize=8, frameon=False
     )
@@ -236,7 +238,7 @@ def pareto_chart(
     axes.set_xlabel(f"{f1_label} (-)")
     axes.set_ylabel("F2: body CG displacement amplitude (mm)")
     axes.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3))
-    axes.set_title(title, fontsize=10)
+    axes.set_title(title, **TITLE)
     axes.grid(alpha=0.3)
     axes.legend(fontsize=8)
     return save(figure, path)
@@ -276,7 +278,7 @@ def sweep_chart(
         ax.set_title(label, fontsize=9)
         ax.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=7, ncol=2)
-    figure.suptitle(title, fontsize=10)
+    figure.suptitle(title, **TITLE)
     figure.tight_layout()
     return save(figure, path)
 
@@ -301,7 +303,7 @@ def sensitivity_chart(
         ax.tick_params(axis="y", labelsize=7)
         ax.grid(axis="x", alpha=0.3)
         ax.axvline(0, color="black", linewidth=0.6)
-    figure.suptitle(title, fontsize=10)
+    figure.suptitle(title, **TITLE)
     figure.tight_layout()
     return save(figure, path)
 
@@ -342,7 +344,7 @@ def response_chart(
     # One legend for the figure: every panel has the same series.
     handles, labels = axes[0].get_legend_handles_labels()
     figure.legend(handles, labels, loc="upper left", fontsize=8, ncol=len(labels))
-    figure.suptitle(title, fontsize=10)
+    figure.suptitle(title, **TITLE)
     top = 1 - 0.75 / (3.4 * rows)  # room for a two-line title
     figure.subplots_adjust(
         left=0.06, right=0.98, bottom=0.5 / rows / 3.4 + 0.04, top=top, wspace=0.28, hspace=0.55
@@ -376,7 +378,7 @@ def mode_shape_chart(
         ax.set_title(f"mode {direction}", fontsize=9)
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend(fontsize=7)
-    figure.suptitle(title, fontsize=10)
+    figure.suptitle(title, **TITLE)
     figure.tight_layout()
     return save(figure, path)
 
@@ -450,7 +452,7 @@ def layout_chart(title: str, panels: list[LayoutPanel], path: str | Path) -> Pat
     figure.legend(
         handles, labels, loc="lower center", ncol=min(len(labels), 5), fontsize=8, frameon=False
     )
-    figure.suptitle(title, fontsize=10)
+    figure.suptitle(title, **TITLE)
     figure.subplots_adjust(left=0.05, right=0.99, bottom=0.24, top=0.88, wspace=0.22)
     return save(figure, path, tight=False)
 
@@ -542,6 +544,6 @@ def histogram_chart(
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
             handles.setdefault(label, handle)
     figure.legend(handles.values(), handles.keys(), loc="upper right", fontsize=8, ncol=3)
-    figure.suptitle(title, fontsize=10, x=0.02, ha="left")
+    figure.suptitle(title, **TITLE, x=0.02, ha="left")
     figure.tight_layout(rect=(0, 0, 1, 0.95))
     return save(figure, path)
