@@ -1258,6 +1258,14 @@ def export_nlp(problem: str, formats: tuple[str, ...], out: str | None, as_json:
     loaded = _load(problem)
     chosen = EXPORT_FORMATS if "all" in formats else tuple(dict.fromkeys(formats))
     folder = default_out(problem) / "export" if out is None else _given_out(out)
+    present = [entry.name for entry in folder.iterdir()] if folder.is_dir() else []
+    _refuse(
+        [
+            f"--out: {folder} holds the export of '{other}' ({other}{export.MAP_SUFFIX}), "
+            f"which shares {', '.join(files)} with this one: export into another folder"
+            for other, files in export.overlapping_exports(Path(problem).stem, present).items()
+        ]
+    )
     try:
         # Nothing is kept of a failed export, nor of an earlier export of this stem (the map
         # of its variables is every format's: one set, not formats of two NLPs).

@@ -29,7 +29,7 @@ import json
 import math
 import re
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -499,11 +499,22 @@ SUFFIXES = {
     "c": (".c", ".h", "_data.h"),
     "map": (".map.json",),
 }
+MAP_SUFFIX = SUFFIXES["map"][0]
 
 
 def file_names(stem: str) -> tuple[str, ...]:
     """Every file an export of `stem` may write, in any format."""
     return tuple(f"{stem}{suffix}" for suffixes in SUFFIXES.values() for suffix in suffixes)
+
+
+def overlapping_exports(stem: str, names: Iterable[str]) -> dict[str, list[str]]:
+    """The other exports among a folder's file `names` (each by its map, `<stem>.map.json`)
+    that an export of `stem` would share files with, and those files: `a`'s data header
+    a_data.h is the header of `a_data`."""
+    ours = set(file_names(stem))
+    others = {n.removesuffix(MAP_SUFFIX) for n in names if n.endswith(MAP_SUFFIX)} - {stem}
+    shared = {other: sorted(ours & set(file_names(other))) for other in sorted(others)}
+    return {other: files for other, files in shared.items() if files}
 
 
 def export_problem(
@@ -524,5 +535,5 @@ def export_problem(
     for name in dict.fromkeys(formats):
         written += WRITERS[name](nlp, prepared.settings.solver, folder, stem)
     sidecar = to_json(design_map(prepared, nlp))
-    written.append(write_atomic(folder / f"{stem}.map.json", sidecar))
+    written.append(write_atomic(folder / f"{stem}{MAP_SUFFIX}", sidecar))
     return written

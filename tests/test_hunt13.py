@@ -223,3 +223,30 @@ def test_a_problem_name_with_dollar_signs_is_drawn_as_text(tmp_path, command):
     assert run.exit_code == 0, run.stderr
     assert "Exception" not in run.stderr
     assert all(p.stat().st_size > 0 for p in out.glob("*.png")) and any(out.glob("*.png"))
+
+
+@pytest.mark.parametrize("order", [("a", "a_data"), ("a_data", "a")])
+def test_exports_whose_files_would_overlap_are_refused(tmp_path, order):
+    """`a.yaml` writes its data header a_data.h; `a_data.yaml` its header a_data.h: the second
+    export into the folder replaced a file of the first (the C of a then compiled against the
+    header of a_data, or a_data's against a's data), and a rerun of one deleted the other's.
+    The second is refused, naming --out and the other stem, and writes nothing."""
+    text = edited_oem(lambda _: None)
+    first, second = (tmp_path / f"{stem}.yaml" for stem in order)
+    for problem in (first, second):
+        problem.write_text(text)
+    out = tmp_path / "out"
+    assert invoke("export", first, "--format", "c", "--out", out).exit_code == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    run = invoke("export", second, "--format", "c", "--out", out)
+    assert_input_error(run, "--out: ", f"{order[0]}.map.json", "a_data.h")
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_exports_of_distinct_stems_share_a_folder(tmp_path):
+    out = tmp_path / "out"
+    for stem in ("a", "a_v2", "b_data_x"):
+        problem = tmp_path / f"{stem}.yaml"
+        problem.write_text(edited_oem(lambda _: None))
+        assert invoke("export", problem, "--format", "nl", "--out", out).exit_code == 0
+    assert len(list(out.glob("*.map.json"))) == 3
