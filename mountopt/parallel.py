@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import pickle
+import threading
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -159,6 +160,37 @@ def scheduler_address(scheduler: str | None) -> Iterator[str | None]:
         yield cluster.scheduler_address
 
 
+CONNECT_SECONDS = 20.0
+
+
+def _client(address: str, scheduler: str):
+    """A client of the scheduler at `address`, or an InputError within CONNECT_SECONDS
+    whatever listens there: distributed waits forever on a server that accepts and never
+    answers, and reads an HTTP server's reply (the dashboard's port) as a frame of exabytes."""
+    distributed = _distributed()
+    outcome: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            outcome["client"] = distributed.Client(address, timeout=f"{CONNECT_SECONDS}s")
+        except OSError as error:
+            outcome["error"] = f"cannot reach {scheduler}: {error}"
+        except Exception as error:  # what answered speaks another protocol
+            kind = type(error).__name__
+            outcome["error"] = f"{scheduler}: no dask scheduler answers there ({kind} on its reply)"
+
+    thread = threading.Thread(target=connect, daemon=True)
+    thread.start()
+    thread.join(CONNECT_SECONDS + 1.0)
+    if "client" in outcome:
+        return outcome["client"]
+    timed_out = (
+        f"{scheduler}: no dask scheduler answered within {CONNECT_SECONDS:g} s (a scheduler "
+        "listens on 8786 by default; 8787 is its dashboard)"
+    )
+    raise InputError([f"scheduler: {outcome.get('error', timed_out)}"])
+
+
 @contextmanager
 def executor(scheduler: str | None = None) -> Iterator[Executor]:
     """In this process (None), on N local worker processes (`local:N`), or on the cluster of
@@ -167,11 +199,7 @@ def executor(scheduler: str | None = None) -> Iterator[Executor]:
         if address is None:
             yield InProcess()
             return
-        distributed = _distributed()
-        try:
-            client = distributed.Client(address, timeout="20s")
-        except OSError as error:
-            raise InputError([f"scheduler: cannot reach {scheduler}: {error}"]) from None
+        client = _client(address, scheduler or address)
         try:
             yield DaskExecutor(client, scheduler or address)
         finally:

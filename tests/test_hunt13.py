@@ -5,12 +5,18 @@ from __future__ import annotations
 
 import json
 import re
+import socket
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
 import yaml
 from builders import OEM_PATH, edited_oem
 from hardening import assert_input_error, invoke
+
+from mountopt import parallel
 
 
 def _mount_named(name: str):
@@ -250,3 +256,57 @@ def test_exports_of_distinct_stems_share_a_folder(tmp_path):
         problem.write_text(edited_oem(lambda _: None))
         assert invoke("export", problem, "--format", "nl", "--out", out).exit_code == 0
     assert len(list(out.glob("*.map.json"))) == 3
+
+
+HTTP_REPLY = b"HTTP/1.0 400 Bad Request\r\nContent-Type: text/html\r\n\r\n<html>bad</html>\n"
+
+
+@contextmanager
+def _server(reply: bytes | None) -> Iterator[str]:
+    """A TCP server on this machine that is no dask scheduler: it answers every connection
+    with `reply` (an HTTP server's), or accepts it and never answers (None)."""
+    sock = socket.create_server(("127.0.0.1", 0))
+    held = []
+
+    def serve():
+        while True:
+            try:
+                connection, _ = sock.accept()
+            except OSError:
+                return
+            if reply is None:
+                held.append(connection)
+            else:
+                connection.sendall(reply)
+                connection.close()
+
+    threading.Thread(target=serve, daemon=True).start()
+    try:
+        yield f"tcp://127.0.0.1:{sock.getsockname()[1]}"
+    finally:
+        sock.close()
+        for connection in held:
+            connection.close()
+
+
+@pytest.mark.parametrize("reply", [HTTP_REPLY, None], ids=["http", "silent"])
+def test_a_scheduler_address_of_another_server_is_an_error_not_a_hang(tmp_path, monkeypatch, reply):
+    """`--scheduler tcp://host:8787` (the dashboard's port, HTTP, beside the scheduler's 8786):
+    distributed read the HTTP reply as a frame of 3 EiB (a MemoryError traceback), and waited
+    forever on a server that accepts and never answers, past its own 20 s timeout."""
+    monkeypatch.setattr(parallel, "CONNECT_SECONDS", 2.0, raising=False)
+    problem = tmp_path / "p.yaml"
+    problem.write_text(edited_oem(lambda _: None))
+    out = tmp_path / "out"
+    sweep = ("sweep", problem, "--factors", "0.5,2", "--mounts", "left", "--directions", "w")
+    with _server(reply) as address:
+        outcome: dict = {}
+        worker = threading.Thread(
+            target=lambda: outcome.update(run=invoke(*sweep, "--scheduler", address, "--out", out)),
+            daemon=True,
+        )
+        worker.start()
+        worker.join(30)
+    assert not worker.is_alive(), "mountopt sweep --scheduler hung"
+    assert_input_error(outcome["run"], f"--scheduler: {address}", "no dask scheduler")
+    assert not out.exists()
