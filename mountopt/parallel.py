@@ -183,12 +183,27 @@ def _client(address: str, scheduler: str):
     thread.start()
     thread.join(CONNECT_SECONDS + 1.0)
     if "client" in outcome:
-        return outcome["client"]
+        return _with_workers(outcome["client"], scheduler)
     timed_out = (
         f"{scheduler}: no dask scheduler answered within {CONNECT_SECONDS:g} s (a scheduler "
         "listens on 8786 by default; 8787 is its dashboard)"
     )
     raise InputError([f"scheduler: {outcome.get('error', timed_out)}"])
+
+
+def _with_workers(client, scheduler: str):
+    """The client, once its scheduler has a worker: one without any holds every task forever."""
+    try:
+        client.wait_for_workers(1, timeout=CONNECT_SECONDS)
+    except TimeoutError:
+        client.close()
+        raise InputError(
+            [
+                f"scheduler: {scheduler} has no worker after {CONNECT_SECONDS:g} s; start one "
+                f"(dask worker {scheduler})"
+            ]
+        ) from None
+    return client
 
 
 @contextmanager

@@ -310,3 +310,26 @@ def test_a_scheduler_address_of_another_server_is_an_error_not_a_hang(tmp_path, 
     assert not worker.is_alive(), "mountopt sweep --scheduler hung"
     assert_input_error(outcome["run"], f"--scheduler: {address}", "no dask scheduler")
     assert not out.exists()
+
+
+def test_a_scheduler_without_workers_is_an_error_not_a_hang(tmp_path, monkeypatch):
+    """`dask scheduler` started and no `dask worker` yet: every task waited forever, without
+    a word."""
+    distributed = pytest.importorskip("distributed")
+    monkeypatch.setattr(parallel, "CONNECT_SECONDS", 2.0, raising=False)
+    problem = tmp_path / "p.yaml"
+    problem.write_text(edited_oem(lambda _: None))
+    out = tmp_path / "out"
+    sweep = ("sweep", problem, "--factors", "0.5,2", "--mounts", "left", "--directions", "w")
+    with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        outcome: dict = {}
+        worker = threading.Thread(
+            target=lambda: outcome.update(run=invoke(*sweep, "--scheduler", address, "--out", out)),
+            daemon=True,
+        )
+        worker.start()
+        worker.join(30)
+    assert not worker.is_alive(), "mountopt sweep --scheduler hung"
+    assert_input_error(outcome["run"], f"--scheduler: {address} has no worker")
+    assert not out.exists()
