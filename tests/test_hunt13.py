@@ -9,12 +9,13 @@ import socket
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 from builders import OEM_PATH, edited_oem
-from hardening import assert_input_error, invoke
+from hardening import Run, assert_input_error, invoke
 
 from mountopt import parallel
 
@@ -289,27 +290,34 @@ def _server(reply: bytes | None) -> Iterator[str]:
             connection.close()
 
 
+def _sweep_on(scheduler: str, folder: Path) -> Run:
+    """`mountopt sweep --scheduler SCHEDULER` of oem, in a thread given 30 s: a hang fails."""
+    problem = folder / "p.yaml"
+    problem.write_text(edited_oem(lambda _: None))
+    sweep = ("sweep", problem, "--factors", "0.5,2", "--mounts", "left", "--directions", "w")
+    outcome: dict[str, Run] = {}
+    worker = threading.Thread(
+        target=lambda: outcome.update(
+            run=invoke(*sweep, "--scheduler", scheduler, "--out", folder / "out")
+        ),
+        daemon=True,
+    )
+    worker.start()
+    worker.join(30)
+    assert not worker.is_alive(), "mountopt sweep --scheduler hung"
+    assert not (folder / "out").exists()
+    return outcome["run"]
+
+
 @pytest.mark.parametrize("reply", [HTTP_REPLY, None], ids=["http", "silent"])
 def test_a_scheduler_address_of_another_server_is_an_error_not_a_hang(tmp_path, monkeypatch, reply):
     """`--scheduler tcp://host:8787` (the dashboard's port, HTTP, beside the scheduler's 8786):
     distributed read the HTTP reply as a frame of 3 EiB (a MemoryError traceback), and waited
     forever on a server that accepts and never answers, past its own 20 s timeout."""
     monkeypatch.setattr(parallel, "CONNECT_SECONDS", 2.0, raising=False)
-    problem = tmp_path / "p.yaml"
-    problem.write_text(edited_oem(lambda _: None))
-    out = tmp_path / "out"
-    sweep = ("sweep", problem, "--factors", "0.5,2", "--mounts", "left", "--directions", "w")
     with _server(reply) as address:
-        outcome: dict = {}
-        worker = threading.Thread(
-            target=lambda: outcome.update(run=invoke(*sweep, "--scheduler", address, "--out", out)),
-            daemon=True,
-        )
-        worker.start()
-        worker.join(30)
-    assert not worker.is_alive(), "mountopt sweep --scheduler hung"
-    assert_input_error(outcome["run"], f"--scheduler: {address}", "no dask scheduler")
-    assert not out.exists()
+        run = _sweep_on(address, tmp_path)
+    assert_input_error(run, f"--scheduler: {address}", "no dask scheduler")
 
 
 def test_a_scheduler_without_workers_is_an_error_not_a_hang(tmp_path, monkeypatch):
@@ -317,19 +325,6 @@ def test_a_scheduler_without_workers_is_an_error_not_a_hang(tmp_path, monkeypatc
     a word."""
     distributed = pytest.importorskip("distributed")
     monkeypatch.setattr(parallel, "CONNECT_SECONDS", 2.0, raising=False)
-    problem = tmp_path / "p.yaml"
-    problem.write_text(edited_oem(lambda _: None))
-    out = tmp_path / "out"
-    sweep = ("sweep", problem, "--factors", "0.5,2", "--mounts", "left", "--directions", "w")
     with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster:
-        address = cluster.scheduler_address
-        outcome: dict = {}
-        worker = threading.Thread(
-            target=lambda: outcome.update(run=invoke(*sweep, "--scheduler", address, "--out", out)),
-            daemon=True,
-        )
-        worker.start()
-        worker.join(30)
-    assert not worker.is_alive(), "mountopt sweep --scheduler hung"
-    assert_input_error(outcome["run"], f"--scheduler: {address} has no worker")
-    assert not out.exists()
+        run = _sweep_on(cluster.scheduler_address, tmp_path)
+        assert_input_error(run, f"--scheduler: {cluster.scheduler_address} has no worker")
