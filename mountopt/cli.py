@@ -325,7 +325,10 @@ def compare(problem: str, out: str | None, as_json: bool) -> None:
     from .studies.compare import unconverged_warnings
 
     loaded = _load(problem)
-    with _results(_out(out, problem), problem) as results:
+    # mode_shapes.png only where a variant frees the whole powertrain: a rerun without leaves
+    # none of the earlier run's
+    family = (output.MODE_SHAPES_FIGURE,)
+    with _results(_out(out, problem), problem, family=family) as results:
         _warn(_variant_warnings(loaded, None))
         comparisons = compare_variants(loaded)
         _warn(unconverged_warnings(comparisons))

@@ -328,3 +328,24 @@ def test_a_scheduler_without_workers_is_an_error_not_a_hang(tmp_path, monkeypatc
     with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster:
         run = _sweep_on(cluster.scheduler_address, tmp_path)
         assert_input_error(run, f"--scheduler: {cluster.scheduler_address} has no worker")
+
+
+def test_a_rerun_of_compare_that_draws_no_mode_shapes_leaves_none_of_the_old_set(tmp_path):
+    """mode_shapes.png is drawn where a variant frees the whole powertrain. After a run on
+    oem, a rerun on the same file with its variants cut to the engine's z, rx and ry wrote
+    compare.md and compare.csv of the new variants beside the old run's mode_shapes.png."""
+
+    def partial(document):
+        document["variants"] = {"bounce": {"free": {"engine": ["z", "rx", "ry"]}}}
+        for block in ("reference", "optimization", "tolerances"):
+            del document[block]
+
+    problem, out = tmp_path / "p.yaml", tmp_path / "out"
+    problem.write_text(edited_oem(lambda _: None))
+    assert invoke("compare", problem, "--out", out).exit_code == 0
+    assert (out / "mode_shapes.png").exists()
+    (out / "other.txt").write_text("not compare's")
+    problem.write_text(edited_oem(partial))
+    run = invoke("compare", problem, "--out", out)
+    assert run.exit_code == 0, run.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["compare.csv", "compare.md", "other.txt"]

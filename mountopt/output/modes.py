@@ -297,6 +297,9 @@ def comparison_markdown(problem: Problem, comparisons: list[VariantModes]) -> st
     return "\n".join(lines + _dominant_notes(problem, comparisons)) + "\n"
 
 
+MODE_SHAPES_FIGURE = "mode_shapes.png"  # drawn where a variant frees the whole powertrain
+
+
 def write_compare(problem: Problem, comparisons: list[VariantModes], out: Path) -> list[Path]:
     from ..studies.compare import compare_mode_shapes
     from . import plots
@@ -313,7 +316,7 @@ def write_compare(problem: Problem, comparisons: list[VariantModes], out: Path) 
             f"{problem.name}: kinetic energy of each {problem.powertrain} mode over the "
             f"{problem.powertrain}'s DOFs, by variant"
         )
-        arguments = (title, directions, dofs, energies, out / "mode_shapes.png")
+        arguments = (title, directions, dofs, energies, out / MODE_SHAPES_FIGURE)
         written += plots.draw_all([(plots.mode_shape_chart, arguments)])
     return written
 
