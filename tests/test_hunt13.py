@@ -349,3 +349,17 @@ def test_a_rerun_of_compare_that_draws_no_mode_shapes_leaves_none_of_the_old_set
     run = invoke("compare", problem, "--out", out)
     assert run.exit_code == 0, run.stderr
     assert sorted(p.name for p in out.iterdir()) == ["compare.csv", "compare.md", "other.txt"]
+
+
+def test_a_mount_named_default_is_refused(tmp_path):
+    """`limits` and `tolerances` read the key `default` as every mount not named: a mount
+    named `default` could not be given its own limits there (`deflection_mm: {default: [1, 1,
+    1]}` set every mount's), and nothing said so. The name is reserved, as `ground` is."""
+
+    def change(document):
+        document["mounts"][3]["name"] = "default"
+
+    problem = tmp_path / "p.yaml"
+    problem.write_text(edited_oem(change))
+    run = invoke("check", problem)
+    assert_input_error(run, "mounts[3].name: 'default' is reserved", "(line ")

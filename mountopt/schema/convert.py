@@ -74,6 +74,12 @@ def _check_names(document: ProblemIn) -> Problems:
         errors.append((("bodies", GROUND), f"'{GROUND}' is reserved for the fixed frame"))
     seen: dict[str, int] = {}
     for index, mount in enumerate(document.mounts):
+        if mount.name == DEFAULT_LIMIT:
+            message = (
+                f"'{DEFAULT_LIMIT}' is reserved: in `limits` and `tolerances` it stands for every "
+                "mount not named"
+            )
+            errors.append((("mounts", index, "name"), message))
         if mount.name in seen:
             errors.append(
                 (
