@@ -1,11 +1,15 @@
-"""The thirteenth hostile-input hunt: names that YAML lets carry a line break, figures of one
-run that share a file, ... Each defect's test failed before its fix."""
+"""The thirteenth hostile-input hunt: names that YAML lets carry a line break or read as
+booleans, reserved names, figures of one run (or exports of two stems) that would share a
+file, numbers that a fixed format rounds to 0, mathtext in figure titles, --scheduler at
+addresses where no scheduler works. Each defect's test failed before its fix; the last, a
+hypothesis property of an excitation load's `at`, checks a rule that held."""
 
 from __future__ import annotations
 
 import json
 import re
 import socket
+import tempfile
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -16,8 +20,12 @@ import pytest
 import yaml
 from builders import OEM_PATH, edited_oem
 from hardening import Run, assert_input_error, invoke
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mountopt import parallel
+from mountopt.schema import load_problem
+from mountopt.studies.frf import frequency_response
 
 
 def _mount_named(name: str):
@@ -363,3 +371,51 @@ def test_a_mount_named_default_is_refused(tmp_path):
     problem.write_text(edited_oem(change))
     run = invoke("check", problem)
     assert_input_error(run, "mounts[3].name: 'default' is reserved", "(line ")
+
+
+def _frf_of_load(folder: Path, load: dict) -> np.ndarray:
+    """oem's 12-DOF CG responses (every body, every direction) at 3 frequencies under `idle`
+    with `load` on the engine."""
+
+    def change(document):
+        document["excitations"]["idle"]["loads"] = {"engine": load}
+        del document["optimization"]  # its F2 refuses a load of zeros
+
+    path = folder / "p.yaml"
+    path.write_text(edited_oem(change))
+    study = frequency_response(load_problem(path), "idle", ["12dof"], (3.0, 30.0), 3, 0.1)
+    return np.stack([amplitudes for amplitudes in study.responses[0].bodies.values()])
+
+
+ENGINE_CG_MM = np.array([1400.0, -20.0, 140.0])
+components = st.floats(-1e3, 1e3, allow_nan=False)
+
+
+@settings(max_examples=12, deadline=None, derandomize=True)
+@given(
+    force=st.tuples(components, components, components),
+    moment=st.tuples(components, components, components),
+    along=st.floats(-5.0, 5.0),
+    off=st.tuples(components, components, components),
+)
+def test_an_excitation_load_at_a_point_is_its_force_there(force, moment, along, off):
+    """A force acts along its line: moved along it (`at` = CG + t F) it gives the CG's
+    response; anywhere else it adds (at - cg) x F, a moment written out by hand (mm to m)."""
+    with tempfile.TemporaryDirectory() as folder:
+        folder = Path(folder)
+        f = np.array(force)
+        at_cg = _frf_of_load(folder, {"force": list(force), "moment": list(moment)})
+        on_line = ENGINE_CG_MM + along * f / max(np.linalg.norm(f), 1.0)
+        moved = _frf_of_load(
+            folder, {"force": list(force), "moment": list(moment), "at": on_line.tolist()}
+        )
+        scale = max(float(np.abs(at_cg).max()), 1e-300)
+        np.testing.assert_allclose(moved, at_cg, rtol=0, atol=1e-9 * scale)
+        point = ENGINE_CG_MM + np.array(off)
+        arm = np.cross((point - ENGINE_CG_MM) * 1e-3, f)
+        given_at = _frf_of_load(
+            folder, {"force": list(force), "moment": list(moment), "at": point.tolist()}
+        )
+        by_hand = _frf_of_load(folder, {"force": list(force), "moment": (moment + arm).tolist()})
+        scale = max(float(np.abs(by_hand).max()), 1e-300)
+        np.testing.assert_allclose(given_at, by_hand, rtol=0, atol=1e-9 * scale)
