@@ -79,6 +79,12 @@ def _warn(messages: list[str]) -> None:
         click.echo(f"warning: {message}", err=True)
 
 
+def _refuse(messages: list[str]) -> None:
+    """Bad input found after the file was read: exit 2 with each message, nothing written."""
+    if messages:
+        raise InputError(messages)
+
+
 def _system_warnings(system: System) -> list[str]:
     from .analysis.modal import rigid_motion_shares, unheld_directions
 
@@ -319,7 +325,10 @@ def compare(problem: str, out: str | None, as_json: bool) -> None:
     from .studies.compare import unconverged_warnings
 
     loaded = _load(problem)
-    with _results(_out(out, problem), problem) as results:
+    # mode_shapes.png only where a variant frees the whole powertrain: a rerun without leaves
+    # none of the earlier run's
+    family = (output.MODE_SHAPES_FIGURE,)
+    with _results(_out(out, problem), problem, family=family) as results:
         _warn(_variant_warnings(loaded, None))
         comparisons = compare_variants(loaded)
         _warn(unconverged_warnings(comparisons))
@@ -962,6 +971,7 @@ def frf(
     bounds = frf_study.parse_range(frequency_range)
     _warn(_excitation_outside_range(loaded, excitation, bounds))
     _warn(frf_study.loss_factor_warnings(loss_factor))
+    _refuse(output.frf_figure_clashes(loaded.body_names))
     with _results(_out(out, problem), problem, family=output.FRF_FIGURES) as results:
         study = frf_study.frequency_response(
             loaded,
@@ -1028,6 +1038,7 @@ def isolation(
     _warn(_held_excitation_loads(loaded, excitation, _names(variants)))
     _warn(_zero_excitation_loads(loaded, excitation))
     _warn(isolation_study.powertrain_second(loaded))
+    _refuse(output.figure_clashes(excitation, loaded.powertrain))
     # Its figures, some drawn only where there is something to draw: a rerun that draws fewer
     # leaves none of the earlier run's.
     figures = tuple(output.figure_names(excitation, loaded.powertrain).values())
@@ -1252,6 +1263,14 @@ def export_nlp(problem: str, formats: tuple[str, ...], out: str | None, as_json:
     loaded = _load(problem)
     chosen = EXPORT_FORMATS if "all" in formats else tuple(dict.fromkeys(formats))
     folder = default_out(problem) / "export" if out is None else _given_out(out)
+    present = [entry.name for entry in folder.iterdir()] if folder.is_dir() else []
+    _refuse(
+        [
+            f"--out: {folder} holds the export of '{other}' ({other}{export.MAP_SUFFIX}), "
+            f"which shares {', '.join(files)} with this one: export into another folder"
+            for other, files in export.overlapping_exports(Path(problem).stem, present).items()
+        ]
+    )
     try:
         # Nothing is kept of a failed export, nor of an earlier export of this stem (the map
         # of its variables is every format's: one set, not formats of two NLPs).

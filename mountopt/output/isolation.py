@@ -13,7 +13,7 @@ from ..studies.isolation import IsolationStudy
 from ..units import to_mm
 from . import plots
 from .files import csv_text, write_atomic
-from .tables import text_table
+from .tables import grid_point, text_table
 
 
 def _finite(values) -> list[float | None]:
@@ -82,8 +82,8 @@ def isolation_document(study: IsolationStudy) -> dict:
 
 def _at(study: IsolationStudy, index: int) -> str:
     if study.rpm is not None:
-        return f"{study.rpm[index]:.0f} rpm"
-    return f"{study.frequencies_hz[index]:.2f} Hz"
+        return f"{grid_point(study.rpm[index], 0)} rpm"
+    return f"{grid_point(study.frequencies_hz[index], 2)} Hz"
 
 
 FIXED_SIDE_NOTE = (
@@ -192,6 +192,18 @@ def figure_names(excitation: str, powertrain: str) -> dict[str, str]:
     return {kind: f"{stem}_{kind}.png" for kind in ("forces", "db")} | {
         "cg": f"{stem}_{powertrain}.png"
     }
+
+
+def figure_clashes(excitation: str, powertrain: str) -> list[str]:
+    """The powertrain named after another figure's kind (`db`, `forces`): its CG figure,
+    isolation_<excitation>_<powertrain>.png, would be that figure's file."""
+    names = figure_names(excitation, powertrain)
+    return [
+        f"bodies.{powertrain}: isolation draws the powertrain's CG response as "
+        f"{names['cg']}, which is also the file of its figure of {shows}: rename the body"
+        for kind, shows in (("forces", "the element forces"), ("db", "the isolation in dB"))
+        if names[kind] == names["cg"]
+    ]
 
 
 def write_isolation(study: IsolationStudy, problem: Problem, out: Path) -> list[Path]:

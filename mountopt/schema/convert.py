@@ -73,6 +73,12 @@ def _check_names(document: ProblemIn) -> Problems:
         errors.append((("bodies", GROUND), f"'{GROUND}' is reserved for the fixed frame"))
     seen: dict[str, int] = {}
     for index, mount in enumerate(document.mounts):
+        if mount.name == DEFAULT_LIMIT:
+            message = (
+                f"'{DEFAULT_LIMIT}' is reserved: in `limits` and `tolerances` it stands for every "
+                "mount not named"
+            )
+            errors.append((("mounts", index, "name"), message))
         if mount.name in seen:
             errors.append(
                 (
@@ -549,10 +555,10 @@ DESIGN_FIELDS = (
     "attachment_stiffness",
     "orientation.euler_deg",
 )
-DESIGN_PATH = re.compile(
+DESIGN_PATH = re.compile(  # \Z: `$` would take a path with a final line break
     r"^mounts\.(?P<mount>[^.]+)\.(?P<field>"
     + "|".join(re.escape(f) for f in DESIGN_FIELDS)
-    + r")(?:\.(?P<part>[^.]+))?$"
+    + r")(?:\.(?P<part>[^.]+))?\Z"
 )
 DESIGN_COMPONENTS = {
     "position": ("x", "y", "z"),
