@@ -369,6 +369,7 @@ def check(problem: str, verbose: bool, as_json: bool) -> None:
 
         optimize.prepare(loaded)
     variant_warnings = [w for s in systems for w in _system_warnings(s)]
+    variant_warnings += _figure_clashes(loaded)
     _warn(variant_warnings)
     warnings = list(loaded.warnings) + variant_warnings
     _emit(
@@ -376,6 +377,19 @@ def check(problem: str, verbose: bool, as_json: bool) -> None:
         output.format_check(loaded, systems, warnings, verbose),
         as_json,
     )
+
+
+def _figure_clashes(problem: Problem) -> list[str]:
+    """The names that `frf` and `isolation` refuse, since two of their figures would be one
+    file: `check` warns of them, as the file is valid for every other command."""
+    from .output import isolation, studies
+    from .problem import OrderExcitation
+
+    clashes = studies.frf_figure_clashes(problem.body_names)
+    for name, excitation in problem.excitations.items():
+        if isinstance(excitation, OrderExcitation):
+            clashes += isolation.figure_clashes(name, problem.powertrain)
+    return clashes
 
 
 def _progress(label: str, enabled: bool):

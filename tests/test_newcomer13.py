@@ -248,3 +248,16 @@ def test_a_single_dof_variant_warns_that_f1_cannot_move(tmp_path, response_weigh
     run = invoke("modes", path, "--variant", "bounce", "--json")
     (mode,) = json.loads(run.stdout)["modes"]
     assert mode["decoupling"] == 1.0
+
+
+def test_check_warns_of_a_body_name_that_frf_refuses(tmp_path):
+    """frf refuses a body named `forces` (its response figure would be the forces' file), but
+    check called the file valid without a word: it now warns, with frf's own message."""
+    path = tmp_path / "forces.yaml"
+    path.write_text(OWN_ENGINE.replace("engine", "forces"))
+    checked = invoke("check", path)
+    assert checked.exit_code == 0, checked.stderr
+    refused = invoke("frf", path, "--excitation", "idle", "--out", tmp_path / "frf")
+    assert refused.exit_code == 2 and not (tmp_path / "frf").exists()
+    (message,) = [line for line in refused.stderr.splitlines() if "bodies.forces" in line]
+    assert message.replace("error: ", "warning: ") in checked.stderr.splitlines()
