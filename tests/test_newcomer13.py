@@ -261,3 +261,24 @@ def test_check_warns_of_a_body_name_that_frf_refuses(tmp_path):
     assert refused.exit_code == 2 and not (tmp_path / "frf").exists()
     (message,) = [line for line in refused.stderr.splitlines() if "bodies.forces" in line]
     assert message.replace("error: ", "warning: ") in checked.stderr.splitlines()
+
+
+def test_counts_of_one_and_a_held_component_read_as_written(tmp_path):
+    """`Monte Carlo: 1 samples`, and a held scalar component shown as a list, `([120])`."""
+    document = yaml.safe_load(OWN_ENGINE)
+    document["optimization"]["variables"].append(
+        {"path": "mounts.rear.stiffness.w", "lower": 120, "upper": 120}
+    )
+    document["optimization"]["variables"][2] = {
+        "path": "mounts.rear.stiffness.u",
+        "lower": 100,
+        "upper": 200,
+    }
+    document["tolerances"] = {"stiffness_percent": 10}
+    path = tmp_path / "held.yaml"
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    (warning,) = [w for w in load_problem(path).warnings if "is held" in w]
+    assert "lower equals upper (120), so mounts.rear.stiffness.w is held at that value" in warning
+    run = invoke("robustness", path, "--samples", "1", "--out", tmp_path / "out")
+    assert run.exit_code == 0, run.stderr
+    assert "Monte Carlo: 1 sample (seed 0)" in run.stdout

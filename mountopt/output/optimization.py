@@ -26,7 +26,7 @@ from . import plots
 from .files import csv_text, to_json, write_atomic
 from .modes import FRAME_NOTES
 from .statics import layout_panels
-from .tables import markdown_table, markdown_text, optional, text_table
+from .tables import counted, markdown_table, markdown_text, optional, text_table
 
 TIMINGS = "timings.json"  # wall-clock times: kept apart, so that a rerun changes no other file
 # Every file of `solve`, known before it runs: none may replace the problem file it reads.
@@ -441,7 +441,7 @@ def robustness_lines(solution: Solution) -> list[str]:
     if solution.status is Status.INFEASIBLE:
         lines.append(_robust_infeasible(check.method))
     if check.robust is not None:
-        text = f"Monte Carlo check ({check.samples} samples, seed {check.seed}): "
+        text = f"Monte Carlo check ({counted(check.samples, 'sample')}, seed {check.seed}): "
         if check.robust.predicted is None:
             text += (
                 f"the returned design (not a verified robust optimum) passes "
@@ -474,10 +474,6 @@ def _violation_line(solution: Solution) -> str:
     return line
 
 
-def _iterations(count: int) -> str:
-    return f"{count} iteration{'' if count == 1 else 's'}"
-
-
 def format_solution(solution: Solution, problem: Problem) -> str:
     reference = problem.reference.get(solution.variant)
     starts = f", {solution.starts} starts" if solution.starts > 1 else ""
@@ -489,7 +485,7 @@ def format_solution(solution: Solution, problem: Problem) -> str:
         if solution.status is Status.OPTIMAL
         else f"message: {solution.message}",
         f"solver: {solution.solver} ({solution.transcription} transcription), "
-        f"{_iterations(solution.iterations)}, "
+        f"{counted(solution.iterations, 'iteration')}, "
         f"solve {solution.wall_s:.3f} s, set-up {solution.build_s:.3f} s{starts}",
         *fallback_lines(solution),
         *_summary(solution, _frame(problem)),
@@ -541,7 +537,7 @@ def solution_markdown(solution: Solution, problem: Problem) -> str:
         if solution.status is Status.OPTIMAL
         else "- NOT a verified optimum.",
         f"- Solver: `{solution.solver}` ({solution.transcription} transcription), "
-        f"{_iterations(solution.iterations)}"
+        f"{counted(solution.iterations, 'iteration')}"
         + (" (the best start's)." if solution.starts > 1 else "."),
         *(f"- {line}." for line in fallback_lines(solution)),
         *(f"- {line.strip()}." for line in search_lines(solution.search)),

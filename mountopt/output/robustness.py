@@ -11,7 +11,7 @@ from ..studies.robustness import PASS_TOLERANCE, PERCENTILES, Rates, Robustness,
 from ..tolerances import ToleranceSet
 from . import plots
 from .files import csv_text, to_json, write_atomic
-from .tables import optional, text_table
+from .tables import counted, optional, text_table
 
 KEYS = tuple(f"p{p:02d}" for p in PERCENTILES)  # p01, p50, p99
 
@@ -153,7 +153,8 @@ def format_robustness(result: Robustness) -> str:
     header = ["constraint", "nominal margin", "pass rate", "worst margin", "worst sample"]
     if monte is not None:
         lines += [
-            f"Monte Carlo: {monte.samples} samples (seed {result.seed}), run {result.executor}",
+            f"Monte Carlo: {counted(monte.samples, 'sample')} (seed {result.seed}), "
+            f"run {result.executor}",
             "",
             text_table(header, _rate_rows(monte)),
         ]
@@ -282,7 +283,7 @@ def write_robustness(result: Robustness, out: Path) -> list[Path]:
     ]
     frequency, rate = _panels(result)
     count = len(result.frequencies_hz)
-    shown = f"{count} samples"
+    shown = counted(count, "sample")
     if result.unconverged:
         shown = f"{count - result.unconverged} of {count} samples (the rest not converged)"
     title = f"{result.problem}: {shown}, {result.tolerances.describe()}"

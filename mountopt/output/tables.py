@@ -10,6 +10,11 @@ from tabulate import tabulate
 Row = Sequence[Any]
 
 
+def counted(count: int, noun: str) -> str:
+    """`1 sample`, `2 samples`: a count with its noun in the right number."""
+    return f"{count} {noun}{'' if count == 1 else 's'}"
+
+
 def text_table(
     header: Sequence[str], rows: Sequence[Row], groups: Sequence[tuple[str, int]] = ()
 ) -> str:

@@ -383,6 +383,11 @@ def _listed(values) -> str:
     return "[" + ", ".join(f"{float(v):g}" for v in values) + "]"
 
 
+def _held_value(values: list[float]) -> str:
+    """`105` for one number, `[70, 100, 140]` for several."""
+    return f"{float(values[0]):g}" if len(values) == 1 else _listed(values)
+
+
 def _per_mount_path(where: tuple, key: str, given: dict) -> tuple:
     """The field as written: one number for every mount is the field itself."""
     return where if key == DEFAULT_LIMIT and len(given) == 1 else (*where, key)
@@ -958,7 +963,7 @@ def _held_variable_warnings(variables: tuple[DesignVariable, ...]) -> list[str]:
         ]
     return [
         f"optimization.variables[{index}]: lower equals upper "
-        f"({_listed([lo * v.to_file for lo in v.lower])}), so {v.path} is held at that value"
+        f"({_held_value([lo * v.to_file for lo in v.lower])}), so {v.path} is held at that value"
         for index, v in held
     ]
 
