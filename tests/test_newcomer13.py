@@ -282,3 +282,30 @@ def test_counts_of_one_and_a_held_component_read_as_written(tmp_path):
     run = invoke("robustness", path, "--samples", "1", "--out", tmp_path / "out")
     assert run.exit_code == 0, run.stderr
     assert "Monte Carlo: 1 sample (seed 0)" in run.stdout
+
+
+def test_a_sweep_of_one_factor_prints_its_columns_once(tmp_path):
+    """With one factor the smallest and the largest are the same: each column was printed
+    twice, under the same name. The values are the two-factor run's at that factor."""
+    args = ("sweep", OEM_PATH, "--mounts", "left", "--directions", "w")
+    one = invoke(*args, "--factors", "2", "--out", tmp_path / "one")
+    two = invoke(*args, "--factors", "1,2", "--out", tmp_path / "two")
+    assert one.exit_code == 0 and two.exit_code == 0, one.stderr
+    assert "at the one factor" in one.stdout
+    header_one, row_one = _table(one.stdout)
+    header_two, row_two = _table(two.stdout)
+    assert len(set(header_one)) == len(header_one) == 1 + len(MODE_DIRECTIONS)
+    assert header_one[1:] == header_two[-len(MODE_DIRECTIONS) :]
+    assert row_one[1:] == row_two[-len(MODE_DIRECTIONS) :]
+
+
+MODE_DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
+
+
+def _table(stdout: str) -> tuple[list[str], list[str]]:
+    """The sweep table's header (each 'direction xfactor' one name) and its one row."""
+    lines = stdout.splitlines()
+    rule = next(k for k, line in enumerate(lines) if line.startswith("-----"))
+    header = lines[rule - 1].split()
+    header = [header[0]] + [" ".join(header[k : k + 2]) for k in range(1, len(header), 2)]
+    return header, lines[rule + 1].split()

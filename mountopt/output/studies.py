@@ -43,21 +43,19 @@ def sweep_document(result) -> dict:
 
 
 def format_sweep(result) -> str:
+    low, high = int(np.argmin(result.factors)), int(np.argmax(result.factors))
+    ends = [low] if low == high else [low, high]  # one factor: one set of columns
+    which = "at the one factor" if low == high else "at the smallest and largest factor"
     lines = [
-        f"{result.problem}, variant {result.variant}: f / f nominal of the "
-        "tracked modes, at the smallest and largest factor",
+        f"{result.problem}, variant {result.variant}: f / f nominal of the tracked modes, {which}",
         "",
     ]
-    low, high = int(np.argmin(result.factors)), int(np.argmax(result.factors))
-    header = (
-        ["stiffness"]
-        + [f"{d} x{result.factors[low]:g}" for d in result.directions]
-        + [f"{d} x{result.factors[high]:g}" for d in result.directions]
-    )
+    header = ["stiffness"] + [
+        f"{d} x{result.factors[end]:g}" for end in ends for d in result.directions
+    ]
     rows = [
         [f"{case.mount}.{case.component}"]
-        + [f"{v:.3f}" for v in result.normalized(case)[low]]
-        + [f"{v:.3f}" for v in result.normalized(case)[high]]
+        + [f"{v:.3f}" for end in ends for v in result.normalized(case)[end]]
         for case in result.cases
     ]
     return "\n".join([*lines, text_table(header, rows)]) + "\n"
