@@ -232,7 +232,7 @@ def test_one_held_variable_among_free_ones_is_named_and_the_search_goes_on():
     free = {"path": "mounts.left.stiffness", "lower": [28, 112, 109.2], "upper": [52, 208, 202.8]}
     problem = _held_oem([free, held])
     (warning,) = [w for w in problem.warnings if "optimization.variables" in w]
-    assert warning.startswith("optimization.variables[1]: lower equals upper ([168])")
+    assert warning.startswith("optimization.variables[1]: lower equals upper (168)")
     settings = replace(problem.optimization.search, screen=64, starts=2, hits=0)
     summary = explore(problem, settings).solution.search
     assert summary.starts == 2 and summary.stop is Stop.STARTS
