@@ -144,6 +144,7 @@ def test_frf_states_where_a_peak_below_1_hz_lies(tmp_path):
     problem = tmp_path / "p.yaml"
     problem.write_text(edited_oem(lambda _: None))
     args = ("frf", problem, "--excitation", "idle", "--range", "0.001:0.01", "--points", "3")
+    args += ("--variants", "6dof")  # one variant is enough: the rounding is what is tested
     table = invoke(*args, "--out", tmp_path / "a").stdout
     document = json.loads(invoke(*args, "--out", tmp_path / "b", "--json").stdout)
     shown = [float(cell) for cell in _cells(table, "at (Hz)")]
