@@ -18,6 +18,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .analysis.modal import analyse, body_modes
+from .arguments import PROBLEM_MADE_BY, require_instance
 from .criteria import Band, Decoupling, Separation
 from .errors import InputError
 from .limits import MASS, MOMENT_OF_INERTIA
@@ -200,6 +201,7 @@ def scaled_body(problem: Problem, name: str, factor: float) -> Problem:
 
     An unknown body, or a factor that is not a positive number or takes the mass or the
     moments of inertia out of what a problem file may hold, is an InputError."""
+    require_instance("scaled_body", problem, Problem, PROBLEM_MADE_BY)
     body = next((b for b in problem.bodies if b.name == name), None)
     if body is None:
         known = ", ".join(b.name for b in problem.bodies)

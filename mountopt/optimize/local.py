@@ -26,6 +26,7 @@ from ..active import ActiveConstraint, active_constraints
 from ..analysis.dynamic_modes import StiffnessEvaluation
 from ..analysis.modal import body_modes, mode_labels
 from ..analysis.tracked import DesignAnalysis, ModeReport, Tracking, analyse_design
+from ..arguments import PREPARED_MADE_BY, PROBLEM_MADE_BY, require_instance
 from ..cache import DISK, StructureCache, clear_all, clear_everything
 from ..criteria import BodyResponse, Check, Decoupling, Section, Separation
 from ..criteria.base import Setup
@@ -336,10 +337,7 @@ def prepare(
     allows it: else full, and `Prepared.fallback` says why).
     """
     start = time.perf_counter()
-    if not isinstance(problem, Problem):
-        raise TypeError(
-            f"prepare: expected a Problem (schema.load_problem(path)), got {type(problem).__name__}"
-        )
+    require_instance("prepare", problem, Problem, PROBLEM_MADE_BY)
     settings = settings_of(problem, solver)
     if bound_response:
         settings = _pareto_settings(settings, problem)
@@ -616,10 +614,7 @@ def solve(
     start of a normalized design (default: the initial one). `parameter` is the Pareto
     front's epsilon."""
     start = time.perf_counter()
-    if not isinstance(prepared, Prepared):
-        raise TypeError(
-            f"solve: expected a Prepared (optimize.prepare(problem)), got {type(prepared).__name__}"
-        )
+    require_instance("solve", prepared, Prepared, PREPARED_MADE_BY)
     solver = solver or create_solver(prepared)
     build_s = prepared.build_s + time.perf_counter() - start
     transcription = prepared.transcription

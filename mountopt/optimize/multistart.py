@@ -36,6 +36,7 @@ from enum import StrEnum
 import numpy as np
 
 from ..analysis.tracked import TrackedBatch, analyse_batch
+from ..arguments import PROBLEM_MADE_BY, require_instance
 from ..criteria import Decoupling, Section
 from ..criteria.base import Setup
 from ..design import DesignSpace
@@ -598,6 +599,9 @@ def search(
     is `prepare(problem, solver, transcription=transcription)` where the caller has it. With
     `optimization.robust` in force, the robust optimum, checked by a Monte Carlo of the
     tolerances beside the nominal optimum (`solution.robustness`, see `robust_search`)."""
+    require_instance("search", problem, Problem, PROBLEM_MADE_BY)
+    if settings is not None:
+        require_instance("search", settings, SearchSettings, "mountopt.problem", "settings")
     if problem.optimization is not None and problem.optimization.robust is not None:
         from .robust import robust_search
 

@@ -8,6 +8,7 @@ from enum import Enum
 
 import numpy as np
 
+from ..arguments import PROBLEM_MADE_BY, require_instance
 from ..criteria import BodyResponse, Decoupling
 from ..errors import InputError
 from ..problem import Problem
@@ -84,6 +85,7 @@ def pareto_front(
     bound_response=True, transcription=transcription)` where the caller has it. Where an end is
     not a verified optimum (infeasible: no design meets the constraints), the front is the two
     ends alone: its bounds would span the F2 of designs that are not on it."""
+    require_instance("pareto_front", problem, Problem, PROBLEM_MADE_BY)
     settings = front_terms(settings_of(problem, solver))
     response = settings.criterion(BodyResponse)
     f2_settings = settings.with_criterion(Decoupling(0.0)).with_criterion(

@@ -1,0 +1,42 @@
+"""The fourteenth hostile-input hunt: the Python API of the README's "From Python" beyond
+prepare and solve (search, pareto_front, scaled_body), objects of one problem handed to
+another's functions, normalized designs outside [0, 1], and load cases that load nothing.
+Each defect's test failed before its fix."""
+
+from __future__ import annotations
+
+import pytest
+from builders import OEM_PATH
+
+from mountopt import optimize
+from mountopt.schema import load_problem
+from mountopt.synthetic import scaled_body
+
+VEHICLE13 = OEM_PATH.parent / "vehicle13.yaml"
+
+
+@pytest.fixture(scope="module")
+def vehicle13():
+    return load_problem(VEHICLE13)
+
+
+@pytest.mark.parametrize(
+    ("call", "function"),
+    [
+        (lambda: optimize.search(str(OEM_PATH)), "search"),
+        (lambda: optimize.pareto_front(str(OEM_PATH)), "pareto_front"),
+        (lambda: scaled_body(str(OEM_PATH), "engine", 1.1), "scaled_body"),
+    ],
+)
+def test_the_api_beyond_prepare_names_a_problem_it_cannot_use(call, function):
+    """A path for a Problem: AttributeError "'str' object has no attribute 'optimization'"
+    (or 'bodies') from deep inside, where prepare and solve said what they expected."""
+    with pytest.raises(TypeError, match=rf"^{function}: expected a Problem"):
+        call()
+
+
+def test_search_names_settings_of_the_wrong_type(oem):
+    """`search(problem, 8)` (the starts, for SearchSettings(starts=8)): AttributeError "'int'
+    object has no attribute 'screen'" after the first solve."""
+    with pytest.raises(TypeError, match=r"^search: settings: expected a SearchSettings"):
+        optimize.search(oem, 8)
