@@ -167,6 +167,8 @@ def _merge(base: dict, override: dict) -> dict:
 
 def resolve(name: str, options: dict | None = None, where: str = "solver") -> tuple[str, dict]:
     """The CasADi plugin and options for a solver name; an unknown name is an InputError."""
+    if not isinstance(name, str):
+        raise InputError([f"{where}: expected a solver name, got {type(name).__name__} {name!r}"])
     preset = PRESETS.get(name, Preset(name, {}, "a CasADi nlpsol plugin"))
     plugin, defaults = preset.plugin, preset.options
     if not ca.has_nlpsol(plugin):

@@ -9,6 +9,7 @@ import pytest
 from builders import OEM_PATH
 
 from mountopt import optimize
+from mountopt.errors import InputError
 from mountopt.schema import load_problem
 from mountopt.synthetic import scaled_body
 
@@ -40,3 +41,11 @@ def test_search_names_settings_of_the_wrong_type(oem):
     object has no attribute 'screen'" after the first solve."""
     with pytest.raises(TypeError, match=r"^search: settings: expected a SearchSettings"):
         optimize.search(oem, 8)
+
+
+def test_a_solver_name_that_is_no_string_is_named(oem):
+    """`prepare(problem, solver=3)`: CasADi's NotImplementedError "Wrong number or type of
+    arguments for function 'has_nlpsol'"."""
+    with pytest.raises(InputError) as raised:
+        optimize.prepare(oem, solver=3)
+    assert raised.value.messages[0].startswith("solver: expected a solver name"), raised.value
