@@ -4,6 +4,10 @@ CasADi message from deep inside."""
 
 from __future__ import annotations
 
+from numbers import Integral
+
+from .errors import InputError
+
 PROBLEM_MADE_BY = "schema.load_problem(path)"
 PREPARED_MADE_BY = "optimize.prepare(problem)"
 
@@ -18,3 +22,11 @@ def require_instance(
         raise TypeError(
             f"{function}: {named}expected a {kind.__name__} ({made_by}), got {type(value).__name__}"
         )
+
+
+def require_integer(name: str, value: object) -> int:
+    """An integer argument (not a bool, nor a float of an integral value), else an InputError
+    naming it."""
+    if isinstance(value, bool) or not isinstance(value, Integral):
+        raise InputError([f"{name}: expected an integer, got {type(value).__name__} {value!r}"])
+    return int(value)

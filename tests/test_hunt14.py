@@ -49,3 +49,12 @@ def test_a_solver_name_that_is_no_string_is_named(oem):
     with pytest.raises(InputError) as raised:
         optimize.prepare(oem, solver=3)
     assert raised.value.messages[0].startswith("solver: expected a solver name"), raised.value
+
+
+@pytest.mark.parametrize("points", [0, -2, 2.5, "3", True])
+def test_the_fronts_points_are_checked_as_the_cli_checks_them(oem, points):
+    """`points` 0 and -2 ran a front of 2 points without a word (`--points` refuses them);
+    2.5 and "3" gave numpy's and Python's TypeErrors after both ends had been searched."""
+    with pytest.raises(InputError) as raised:
+        optimize.pareto_front(oem, points=points)
+    assert raised.value.messages[0].startswith("points: "), raised.value

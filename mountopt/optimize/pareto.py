@@ -8,9 +8,10 @@ from enum import Enum
 
 import numpy as np
 
-from ..arguments import PROBLEM_MADE_BY, require_instance
+from ..arguments import PROBLEM_MADE_BY, require_instance, require_integer
 from ..criteria import BodyResponse, Decoupling
 from ..errors import InputError
+from ..limits import MAX_PARETO_POINTS, check_count
 from ..problem import Problem
 from ..solvers import Status
 from .local import (
@@ -86,6 +87,7 @@ def pareto_front(
     not a verified optimum (infeasible: no design meets the constraints), the front is the two
     ends alone: its bounds would span the F2 of designs that are not on it."""
     require_instance("pareto_front", problem, Problem, PROBLEM_MADE_BY)
+    check_count("points", require_integer("points", points), 2, MAX_PARETO_POINTS)
     settings = front_terms(settings_of(problem, solver))
     response = settings.criterion(BodyResponse)
     f2_settings = settings.with_criterion(Decoupling(0.0)).with_criterion(
