@@ -58,3 +58,17 @@ def test_the_fronts_points_are_checked_as_the_cli_checks_them(oem, points):
     with pytest.raises(InputError) as raised:
         optimize.pareto_front(oem, points=points)
     assert raised.value.messages[0].startswith("points: "), raised.value
+
+
+def test_a_prepared_problem_of_another_file_is_refused_by_its_argument(oem, vehicle13):
+    """pareto_front(oem, front=prepare(vehicle13)) said "design: expected 18 numbers, got shape
+    (19,)", an argument the caller never gave; search(oem, prepared=...) searched vehicle13's
+    NLP and called it oem's."""
+    other = optimize.prepare(vehicle13)
+    for call, argument in (
+        (lambda: optimize.pareto_front(oem, front=other), "front"),
+        (lambda: optimize.search(oem, prepared=other), "prepared"),
+    ):
+        with pytest.raises(InputError) as raised:
+            call()
+        assert raised.value.messages[0].startswith(f"{argument}: prepared for another problem")

@@ -370,6 +370,23 @@ def prepare(
     )
 
 
+def require_prepared_of(
+    function: str, argument: str, prepared: Prepared | None, problem: Problem
+) -> None:
+    """A `prepared` argument (None: the function prepares it) must be of `problem`: another
+    problem's NLP would be solved and reported as this one's."""
+    if prepared is None:
+        return
+    require_instance(function, prepared, Prepared, PREPARED_MADE_BY, argument)
+    if prepared.problem != problem:
+        raise InputError(
+            [
+                f"{argument}: prepared for another problem ('{prepared.problem.name}') than the "
+                f"one given ('{problem.name}'); pass optimize.prepare(problem) of this one, or None"
+            ]
+        )
+
+
 def _check_mode_order(problem: Problem, settings: Optimization, order) -> None:
     variant = next(v for v in problem.variants if v.name == settings.variant)
     tracked = variant.free.get(problem.powertrain, ())

@@ -43,7 +43,7 @@ from ..design import DesignSpace
 from ..parallel import Executor, InProcess, digest, kept
 from ..problem import Optimization, Problem, SearchSettings
 from ..solvers import Status
-from .local import Prepared, Solution, create_solver, prepare, solve
+from .local import Prepared, Solution, create_solver, prepare, require_prepared_of, solve
 
 PENALTY_PER_HZ = 10.0  # screening score: F1 + this times the constraint violation (Hz)
 SPACING = 0.4  # first least normalized distance between two starts of one mode order
@@ -436,6 +436,7 @@ def explore(
     `prepare(problem, solver, bound_response=..., transcription=...)` where the caller has it
     (the first start's)."""
     begin = time.perf_counter()
+    require_prepared_of("explore", "prepared", prepared, problem)
     base = prepared or prepare(
         problem, solver, bound_response=bound_response, transcription=transcription
     )

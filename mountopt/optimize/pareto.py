@@ -22,6 +22,7 @@ from .local import (
     front_terms,
     off_the_front,
     prepare,
+    require_prepared_of,
     settings_of,
     solve,
 )
@@ -88,6 +89,7 @@ def pareto_front(
     ends alone: its bounds would span the F2 of designs that are not on it."""
     require_instance("pareto_front", problem, Problem, PROBLEM_MADE_BY)
     check_count("points", require_integer("points", points), 2, MAX_PARETO_POINTS)
+    require_prepared_of("pareto_front", "front", front, problem)
     settings = front_terms(settings_of(problem, solver))
     response = settings.criterion(BodyResponse)
     f2_settings = settings.with_criterion(Decoupling(0.0)).with_criterion(
