@@ -72,3 +72,18 @@ def test_a_prepared_problem_of_another_file_is_refused_by_its_argument(oem, vehi
         with pytest.raises(InputError) as raised:
             call()
         assert raised.value.messages[0].startswith(f"{argument}: prepared for another problem")
+
+
+def test_a_solver_function_of_another_nlp_is_refused(oem, vehicle13):
+    """solve(prepared, solver=create_solver(another problem's)) ran the other NLP's solver on
+    this one's arguments: status failed from CasADi's size mismatch, or the solver was quietly
+    replaced; a solver name gave "'str' object is not callable"."""
+    full = optimize.prepare(oem, transcription="full")
+    reduced = optimize.prepare(oem)
+    other = optimize.create_solver(optimize.prepare(vehicle13))
+    for prepared in (full, reduced):
+        with pytest.raises(InputError) as raised:
+            optimize.solve(prepared, solver=other)
+        assert raised.value.messages[0].startswith("solver: built for another NLP"), raised.value
+    with pytest.raises(TypeError, match=r"^solve: solver: expected a Function"):
+        optimize.solve(full, solver="ipopt")

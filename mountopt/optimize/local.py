@@ -632,6 +632,8 @@ def solve(
     front's epsilon."""
     start = time.perf_counter()
     require_instance("solve", prepared, Prepared, PREPARED_MADE_BY)
+    if solver is not None:
+        _check_solver_function(solver, prepared.transcription.nlp)
     solver = solver or create_solver(prepared)
     build_s = prepared.build_s + time.perf_counter() - start
     transcription = prepared.transcription
@@ -673,6 +675,25 @@ def solve(
         )
         prepared = taking_over
     return verify(prepared, run, build_s, nlp)
+
+
+def _check_solver_function(solver: ca.Function, nlp: Nlp) -> None:
+    """A `solver` argument must be an nlpsol Function of this NLP's sizes (of another
+    problem's NLP it would run on arguments it cannot take)."""
+    require_instance("solve", solver, ca.Function, "optimize.create_solver(prepared)", "solver")
+    built = (solver.size1_in("x0"), solver.size1_in("p")) if "x0" in solver.name_in() else None
+    wanted = (nlp.size[0], nlp.p0.size)
+    if built != wanted:
+        raise InputError(
+            [
+                f"solver: built for another NLP ({_sizes(built)}; this one has {_sizes(wanted)}); "
+                "pass optimize.create_solver(prepared) of this Prepared, or None"
+            ]
+        )
+
+
+def _sizes(sizes: tuple[int, int] | None) -> str:
+    return "no nlpsol" if sizes is None else f"{sizes[0]} variables, {sizes[1]} parameters"
 
 
 def _run(prepared: Prepared, solver: ca.Function, nlp: Nlp) -> solvers.SolverRun:
