@@ -5,6 +5,7 @@ Each defect's test failed before its fix."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from builders import OEM_PATH
 
@@ -87,3 +88,28 @@ def test_a_solver_function_of_another_nlp_is_refused(oem, vehicle13):
         assert raised.value.messages[0].startswith("solver: built for another NLP"), raised.value
     with pytest.raises(TypeError, match=r"^solve: solver: expected a Function"):
         optimize.solve(full, solver="ipopt")
+
+
+@pytest.mark.parametrize("value", [5.0, -1.0])
+def test_a_normalized_design_outside_0_1_is_refused(oem, value):
+    """A normalized design of 5 (or -1) in every variable: prepare took it and solve started
+    there, outside the bounds, and reported not_converged (or infeasible, of a problem whose
+    optimum it finds from the file's start)."""
+    prepared = optimize.prepare(oem)
+    design = np.full(prepared.space.size, value)
+    for call in (
+        lambda: optimize.prepare(oem, design=design),
+        lambda: optimize.solve(prepared, design=design),
+    ):
+        with pytest.raises(InputError) as raised:
+            call()
+        message = raised.value.messages[0]
+        assert message.startswith("design: normalized values lie in [0, 1]"), message
+        assert message.endswith(f"got {value:g} to {value:g}"), message
+
+
+def test_a_normalized_design_on_its_bounds_runs(oem):
+    """The ends of the box themselves (and rounding beyond them) are designs."""
+    prepared = optimize.prepare(oem)
+    design = np.r_[0.0, 1.0 + 1e-13, np.full(prepared.space.size - 2, 0.5)]
+    assert optimize.solve(prepared, design=design).status.value == "optimal"

@@ -350,7 +350,7 @@ def prepare(
         solvers.resolve(settings.solver.name, settings.solver.options, field)
     setup = Setup.build(problem, settings)
     if design is not None:
-        design = _checked_vector("design", design, setup.space.size)
+        design = _checked_design(design, setup.space.size)
         at_start = setup.space.parameters(design, setup.system.parameters.nominal)
         setup = Setup.build(problem, settings, setup.initial.p, at_start)
     _require_tolerances(setup)
@@ -406,6 +406,26 @@ def _checked_vector(name: str, values, size: int) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise InputError([f"{name}: every value must be finite"])
     return array
+
+
+DESIGN_ROUNDING = 1e-9  # normalized: a design this near beyond a bound is on it
+
+
+def _checked_design(values, size: int) -> np.ndarray:
+    """A normalized design: `size` numbers in [0, 1] (0 each variable's lower bound, 1 its
+    upper), else an InputError; a start beyond the bounds is none the solver should take."""
+    design = _checked_vector("design", values, size)
+    if design.size == 0:
+        return design
+    low, high = float(design.min()), float(design.max())
+    if low < -DESIGN_ROUNDING or high > 1.0 + DESIGN_ROUNDING:
+        raise InputError(
+            [
+                "design: normalized values lie in [0, 1] (0 a variable's lower bound, 1 its "
+                f"upper: prepared.space.normalized(si_values)), got {low:g} to {high:g}"
+            ]
+        )
+    return np.clip(design, 0.0, 1.0)
 
 
 SOLVERS: StructureCache[ca.Function] = StructureCache(size=32)
@@ -641,7 +661,7 @@ def solve(
     if x0 is not None:
         nlp = transcription.continued(_checked_vector("x0", x0, nlp.size[0]))
     elif design is not None:
-        nlp = transcription.started(_checked_vector("design", design, prepared.space.size))
+        nlp = transcription.started(_checked_design(design, prepared.space.size))
     if parameter is not None:
         if EPSILON not in nlp.template.parameters:
             raise InputError(
