@@ -5,9 +5,12 @@ Each defect's test failed before its fix."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from builders import OEM_PATH
+from hardening import invoke
 
 from mountopt import optimize
 from mountopt.errors import InputError
@@ -113,3 +116,53 @@ def test_a_normalized_design_on_its_bounds_runs(oem):
     prepared = optimize.prepare(oem)
     design = np.r_[0.0, 1.0 + 1e-13, np.full(prepared.space.size - 2, 0.5)]
     assert optimize.solve(prepared, design=design).status.value == "optimal"
+
+
+def _with_load_case(tmp_path: Path, case: str) -> Path:
+    text = OEM_PATH.read_text()
+    start = text.index("load_cases:\n")
+    end = text.index("\n\n", start)
+    path = tmp_path / "case.yaml"
+    path.write_text(text[:start] + f"load_cases:\n  none: {case}" + text[end:])
+    return path
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "{gravity: [0, 0, 0]}",
+        "{torque: {body: engine, moment: 0}}",
+        "{loads: {engine: {force: [0, 0, 0], moment: [0, 0, 0]}}}",
+    ],
+)
+def test_a_load_case_that_loads_nothing_warns(tmp_path, case):
+    """A case of gravity 0, a torque of 0 or point loads of 0: `check` called it valid and
+    `static` printed zeros within every limit, without a word."""
+    path = _with_load_case(tmp_path, case)
+    for command in ("check", "static"):
+        run = invoke(command, path, "--out", tmp_path / "out") if command == "static" else None
+        run = run or invoke(command, path)
+        assert run.exit_code == 0, run.stderr
+        assert "warning: load_cases.none: every load of the case is 0" in run.stderr, run.stderr
+
+
+def test_a_load_case_of_gravity_along_the_crank_axis_balances_the_weight(tmp_path):
+    """A rule that held: a gravity of 1 g along the crank axis (y) on the rigid-base variant;
+    the mounts' forces, turned into vehicle axes, sum to m g (the powertrain's equilibrium)."""
+    import json
+
+    path = _with_load_case(tmp_path, "{gravity: [0, 1, 0]}")
+    run = invoke("static", path, "--variant", "6dof", "--json", "--out", tmp_path / "out")
+    assert run.exit_code == 0, run.stderr
+    document = json.loads(run.stdout)
+    problem = load_problem(path)
+    mounts = {m.name: m for m in problem.mounts if m.connects[0] == "engine"}
+    case = document["cases"][0]
+    total = np.zeros(3)
+    for element in case["mounts"]:
+        if element["name"] in mounts:
+            rotation = np.asarray(mounts[element["name"]].rotation)
+            total += rotation.T @ np.asarray(element["force_n"])
+    weight = problem.body("engine").mass * 9.80665 * np.array([0.0, 1.0, 0.0])
+    assert len(mounts) == 3  # the force each exerts on the car body: the weight it carries
+    np.testing.assert_allclose(total, weight, rtol=1e-3, atol=1e-6 * np.linalg.norm(weight))

@@ -49,6 +49,7 @@ from .excitations import excitations as excitation_blocks
 from .messages import located
 from .models import (
     LimitsIn,
+    LoadCaseIn,
     MountIn,
     OptimizationIn,
     ProblemIn,
@@ -508,7 +509,7 @@ def _static_warnings(parsed: ProblemIn) -> list[str]:
                 f"mounts[{index}].static_stiffness: {list(static)} exceeds the (dynamic) "
                 f"stiffness {list(mount.stiffness)} on some axis; rubber is stiffer dynamically"
             )
-    return warnings + _gravity_unit_warnings(parsed)
+    return warnings + _gravity_unit_warnings(parsed) + _unloaded_case_warnings(parsed)
 
 
 UNLIKELY_G = 6.0  # a load case's acceleration in g beyond any a vehicle's mounts see statically
@@ -521,6 +522,23 @@ def _gravity_unit_warnings(parsed: ProblemIn) -> list[str]:
         "g, 1 = 9.81 m/s^2); was it typed in m/s^2?"
         for name, case in (parsed.load_cases or {}).items()
         if case.gravity is not None and (size := float(np.linalg.norm(case.gravity))) > UNLIKELY_G
+    ]
+
+
+def _loads_nothing(case: LoadCaseIn) -> bool:
+    """Whether every load of a case is 0: no gravity, no torque, no point load."""
+    numbers = [*(case.gravity or ()), *([case.torque.moment] if case.torque else [])]
+    numbers += [v for load in case.loads.values() for v in (*load.force, *load.moment)]
+    return not any(numbers)
+
+
+def _unloaded_case_warnings(parsed: ProblemIn) -> list[str]:
+    """A case that loads nothing deflects nothing: within every limit, whatever the design."""
+    return [
+        f"load_cases.{name}: every load of the case is 0 (gravity, torque and point loads), "
+        "so it deflects nothing and meets every limit whatever the design"
+        for name, case in (parsed.load_cases or {}).items()
+        if _loads_nothing(case)
     ]
 
 
