@@ -166,3 +166,23 @@ def test_a_load_case_of_gravity_along_the_crank_axis_balances_the_weight(tmp_pat
     weight = problem.body("engine").mass * 9.80665 * np.array([0.0, 1.0, 0.0])
     assert len(mounts) == 3  # the force each exerts on the car body: the weight it carries
     np.testing.assert_allclose(total, weight, rtol=1e-3, atol=1e-6 * np.linalg.norm(weight))
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"starts": 0}, "settings.starts: must be at least 1, got 0"),
+        ({"starts": -3}, "settings.starts: must be at least 1, got -3"),
+        ({"starts": 2.5}, "settings.starts: expected a whole number, got float 2.5"),
+        ({"seed": -1}, "settings.seed: must be at least 0, got -1"),
+    ],
+)
+def test_search_settings_of_a_script_take_the_files_rules(oem, settings, message):
+    """`search(problem, SearchSettings(starts=0))` (the README's SearchSettings): ValueError
+    "min() arg is an empty sequence"; 2.5 starts gave "'float' object cannot be interpreted as
+    an integer", a seed of -1 numpy's "expected non-negative integer"."""
+    from mountopt.problem import SearchSettings
+
+    with pytest.raises(InputError) as raised:
+        optimize.search(oem, SearchSettings(**settings))
+    assert list(raised.value.messages) == [message]

@@ -30,7 +30,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from enum import StrEnum
 
 import numpy as np
@@ -40,6 +40,7 @@ from ..arguments import PROBLEM_MADE_BY, require_instance
 from ..criteria import Decoupling, Section
 from ..criteria.base import Setup
 from ..design import DesignSpace
+from ..errors import InputError
 from ..parallel import Executor, InProcess, digest, kept
 from ..problem import Optimization, Problem, SearchSettings
 from ..solvers import Status
@@ -586,6 +587,21 @@ def _solve_ahead(
     return dict(zip(range(k, k + count), executor.map(solve_start, tasks), strict=True))
 
 
+def _check_search_settings(settings: SearchSettings) -> None:
+    """Settings made in a script take the rules of the file's `optimization.search`: else a
+    count of 0 or 2.5 starts failed deep in the search (min() of no solves, range(2.5))."""
+    from pydantic import ValidationError
+
+    from ..schema.messages import validation_messages
+    from ..schema.models import SearchIn
+
+    try:
+        SearchIn.model_validate(asdict(settings))
+    except ValidationError as error:
+        messages = validation_messages(error, None, ())
+        raise InputError([f"settings.{message}" for message in messages]) from None
+
+
 def search(
     problem: Problem,
     settings: SearchSettings | None = None,
@@ -603,6 +619,7 @@ def search(
     require_instance("search", problem, Problem, PROBLEM_MADE_BY)
     if settings is not None:
         require_instance("search", settings, SearchSettings, "mountopt.problem", "settings")
+        _check_search_settings(settings)
     if problem.optimization is not None and problem.optimization.robust is not None:
         from .robust import robust_search
 
