@@ -186,3 +186,11 @@ def test_search_settings_of_a_script_take_the_files_rules(oem, settings, message
     with pytest.raises(InputError) as raised:
         optimize.search(oem, SearchSettings(**settings))
     assert list(raised.value.messages) == [message]
+
+
+@pytest.mark.parametrize("path", [3, None])
+def test_load_problem_names_a_path_it_cannot_use(path):
+    """pathlib's "expected str, bytes or os.PathLike object, not int", which named neither
+    the function nor its argument (None was read as a file named 'None' first)."""
+    with pytest.raises(TypeError, match=r"^load_problem: expected a path"):
+        load_problem(path)

@@ -38,6 +38,8 @@ def problem_from_document(
 
 def load_problem(path: str | Path) -> Problem:
     """Reads and validates a problem file. Raises `InputError` with path-named messages."""
+    if not isinstance(path, str | os.PathLike):
+        raise TypeError(f"load_problem: expected a path (str or pathlib.Path), got {path!r}")
     if not str(path):  # Path("") is the working directory
         raise InputError(["PROBLEM: an empty path; name a problem file"])
     path = Path(path)
