@@ -194,3 +194,33 @@ def test_load_problem_names_a_path_it_cannot_use(path):
     the function nor its argument (None was read as a file named 'None' first)."""
     with pytest.raises(TypeError, match=r"^load_problem: expected a path"):
         load_problem(path)
+
+
+def test_the_share_of_samples_with_a_negative_stiffness_counts_every_axis_drawn(tmp_path):
+    """A normal +-90 % on every axis of oem's 7 mounts said "a negative stiffness in about
+    0.043 % of the samples": that is one axis's share (Phi(-3 / 0.9)), and each sample draws
+    21 axes. Here `default` covers 6 mounts (18 axes) and `left` one axis at 90 %; the shares
+    are checked against draws of u ~ N(0, 1/3) by the mount."""
+    from scipy.stats import norm
+
+    text = OEM_PATH.read_text().replace(
+        "  stiffness_percent: 10\n  distribution: uniform",
+        "  stiffness_percent: {default: 90, left: [90, 1, 1]}\n  distribution: normal",
+        1,
+    )
+    path = tmp_path / "wide.yaml"
+    path.write_text(text)
+    run = invoke("check", path)
+    assert run.exit_code == 0, run.stderr
+    one_axis = norm.cdf(-3 / 0.9)
+    draws = np.random.default_rng(1).normal(0.0, 1 / 3, (400_000, 21))
+    negative = 1 + 0.9 * draws <= 0
+    for field, axes, covered, shown in (("default", 18, 18, "0.77"), ("left", 1, 3, "0.043")):
+        assert 1 - (1 - one_axis) ** axes == pytest.approx(float(shown) / 100, rel=0.01)
+        assert np.mean(np.any(negative[:, :axes], axis=1)) == pytest.approx(
+            float(shown) / 100, rel=0.15
+        )
+        assert (
+            f"tolerances.stiffness_percent.{field}: a normal +-90 % (3 sigma) draws a negative "
+            f"stiffness in about {shown} % of the samples, on any of the {covered} axes it covers"
+        ) in run.stderr, run.stderr

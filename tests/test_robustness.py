@@ -298,8 +298,8 @@ def test_a_wide_tolerance_warns_and_still_runs():
 
 
 def test_a_normal_tolerance_whose_tail_reaches_a_negative_stiffness_is_warned_of(tmp_path):
-    """u ~ N(0, 1/3) with t = 0.9: P(1 + t u <= 0) = Phi(-3 / 0.9) = 4.3e-4, and the samples
-    show it."""
+    """u ~ N(0, 1/3) with t = 0.9: P(1 + t u <= 0) = Phi(-3 / 0.9) = 4.3e-4 on one axis, and
+    1 - (1 - 4.3e-4)^21 = 0.9 % of the samples of oem's 21 toleranced axes; draws show it."""
     from hardening import invoke, oem_text, write
 
     from mountopt.tolerances import NORMAL_SIGMA
@@ -311,9 +311,11 @@ def test_a_normal_tolerance_whose_tail_reaches_a_negative_stiffness_is_warned_of
     )
     run = invoke("check", write(tmp_path, "wide.yaml", text))
     assert run.exit_code == 0, run.stderr
-    assert "draws a negative stiffness in about 0.043 % of the samples" in run.stderr
-    draws = np.random.default_rng(0).normal(0.0, NORMAL_SIGMA, 2_000_000)
-    assert np.mean(1 + 0.9 * draws <= 0) == pytest.approx(4.3e-4, rel=0.1)
+    assert "draws a negative stiffness in about 0.9 % of the samples, on any of the 21" in (
+        run.stderr
+    )
+    draws = np.random.default_rng(0).normal(0.0, NORMAL_SIGMA, (200_000, 21))
+    assert np.mean(np.any(1 + 0.9 * draws <= 0, axis=1)) == pytest.approx(0.009, rel=0.1)
     narrow = oem_text().replace("distribution: uniform", "distribution: normal", 1)
     assert "negative stiffness" not in invoke("check", write(tmp_path, "n.yaml", narrow)).stderr
 

@@ -411,28 +411,37 @@ def _tolerance_warnings(parsed: ProblemIn) -> list[str]:
         for key, value in given.items()
         if max(values := (value,) if isinstance(value, float) else value) > wide
     ]
-    return wide_ones + _negative_stiffness_warnings(spec)
+    mounts = [m.name for m in parsed.mounts if not isinstance(m, RodIn)]
+    return wide_ones + _negative_stiffness_warnings(spec, mounts)
 
 
 NEGATIVE_SHARE_WARNED = 1e-6  # the share of samples with a negative stiffness warned of
 
 
-def _negative_stiffness_warnings(spec: TolerancesIn) -> list[str]:
+def _negative_share(tolerance: float) -> float:
+    """P(1 + t u <= 0) of one axis, u ~ N(0, 1/3)."""
+    return 0.5 * math.erfc(3.0 / tolerance / math.sqrt(2.0)) if tolerance > 0 else 0.0
+
+
+def _negative_stiffness_warnings(spec: TolerancesIn, mounts: list[str]) -> list[str]:
     """A normal tolerance read as 3 sigma reaches past -100 % in its tail: a negative
-    stiffness, a mode at 0 Hz in those samples."""
+    stiffness, a mode at 0 Hz in those samples. The share is of the samples, in which each
+    axis of every mount the entry covers (`default`: every mount not named) draws its own."""
     if spec.distribution != "normal":
         return []
+    given = spec.stiffness_percent
+    unnamed = sum(name not in given for name in mounts)
     warnings = []
-    for key, value in spec.stiffness_percent.items():
-        widest = max((value,) if isinstance(value, float) else value) / 100.0
-        share = 0.5 * math.erfc(3.0 / widest / math.sqrt(2.0))  # P(1 + t u <= 0), u ~ N(0, 1/3)
+    for key, value in given.items():
+        axes = (value,) * 3 if isinstance(value, float) else value
+        covered = unnamed if key == DEFAULT_LIMIT else int(key in mounts)
+        share = 1.0 - math.prod(1.0 - _negative_share(t / 100.0) for t in axes) ** covered
         if share > NEGATIVE_SHARE_WARNED:
-            path = ".".join(
-                _per_mount_path(("tolerances", "stiffness_percent"), key, spec.stiffness_percent)
-            )
+            path = ".".join(_per_mount_path(("tolerances", "stiffness_percent"), key, given))
             warnings.append(
-                f"{path}: a normal +-{100 * widest:g} % (3 sigma) draws a negative stiffness in "
-                f"about {100 * share:.2g} % of the samples (those give a mode at 0 Hz)"
+                f"{path}: a normal +-{max(axes):g} % (3 sigma) draws a negative stiffness in "
+                f"about {100 * share:.2g} % of the samples, on any of the {3 * covered} axes "
+                "it covers (those give a mode at 0 Hz)"
             )
     return warnings
 
