@@ -361,8 +361,9 @@ def static_local_parts(
 ) -> tuple[ca.SX, ca.SX]:
     """An element's local deflection map (3 x size: along its u, v, w) and its static stiffness
     along them, whose product is the static force through it: for a mount `T A` and
-    `f k` (in series with its attachment); for a rod, its axial stretch as the w row (u and v
-    rows zero) and its static axial stiffness. `spring` is the element's first static one."""
+    `f k` (in series with its attachment); for a rod, its axial deflection d'δ / |d| (positive
+    where it shortens) as the w row (u and v rows zero) and its static axial stiffness.
+    `spring` is the element's first static one."""
     prefix = f"mounts.{element.name}"
     if isinstance(element, Rod):
         ends = [ca.vertcat(*lookup.vector(f"{prefix}.{end}", AXES)) for end in ROD_ENDS]

@@ -1,7 +1,9 @@
 """The fourteenth hostile-input hunt: the Python API of the README's "From Python" beyond
 prepare and solve (search, pareto_front, scaled_body), objects of one problem handed to
-another's functions, normalized designs outside [0, 1], and load cases that load nothing.
-Each defect's test failed before its fix."""
+another's functions, normalized designs outside [0, 1], load cases that load nothing, the
+negative-stiffness share of a normal tolerance, and statics checked by hand. Each defect's
+test failed before its fix; the gravity along the crank axis and the rod's `w` (whose README
+wording was wrong, not its number) check rules that held."""
 
 from __future__ import annotations
 
@@ -224,3 +226,38 @@ def test_the_share_of_samples_with_a_negative_stiffness_counts_every_axis_drawn(
             f"tolerances.stiffness_percent.{field}: a normal +-90 % (3 sigma) draws a negative "
             f"stiffness in about {shown} % of the samples, on any of the {covered} axes it covers"
         ) in run.stderr, run.stderr
+
+
+def test_a_rods_static_w_is_its_shortening_as_the_readme_says(tmp_path):
+    """The README called a rod's `w` deflection in `static` its stretch; it is d'δ / |d| with
+    δ = u_A(end 1) - u_B(end 2), positive where the rod shortens. Checked here against the
+    ends' displacements by hand (u + θ x (r - cg) of each body) and f = k_s w with the
+    bushings in series, k_s = k1 k2 / (k1 + k2) / 1.3."""
+    import json
+
+    import yaml
+
+    document = yaml.safe_load(OEM_PATH.read_text())
+    ends = np.array([[1400.0, 300.0, 100.0], [1400.0, 500.0, 100.0]])
+    rod = {"ends": ends.tolist(), "stiffness": [500, 1000]}
+    document["mounts"].append({"name": "strut", "connects": ["engine", "body"], "rod": rod})
+    path = tmp_path / "strut.yaml"
+    path.write_text(yaml.safe_dump(document))
+    run = invoke("static", path, "--case", "wot_first", "--json", "--out", tmp_path / "out")
+    assert run.exit_code == 0, run.stderr
+    case = json.loads(run.stdout)["cases"][0]
+    problem = load_problem(path)
+
+    def moved(body: str, point: np.ndarray) -> np.ndarray:
+        shown = case["bodies"][body]
+        rotation = np.radians(shown["rotation_deg"])
+        arm = point - 1e3 * np.asarray(problem.body(body).cg)
+        return np.asarray(shown["translation_mm"]) + np.cross(rotation, arm)
+
+    axis = (ends[1] - ends[0]) / np.linalg.norm(ends[1] - ends[0])
+    lengthening = (moved("body", ends[1]) - moved("engine", ends[0])) @ axis
+    strut = next(m for m in case["mounts"] if m["name"] == "strut")
+    assert abs(lengthening) > 0.01  # the case moves the rod: the sign is seen
+    np.testing.assert_allclose(strut["deflection_mm"], [0, 0, -lengthening], atol=1e-9)
+    stiffness = 500 * 1000 / 1500 / 1.3  # N/mm
+    np.testing.assert_allclose(strut["force_n"][2], stiffness * -lengthening, rtol=1e-9)
