@@ -26,6 +26,7 @@ from ..active import ActiveConstraint, active_constraints
 from ..analysis.dynamic_modes import StiffnessEvaluation
 from ..analysis.modal import body_modes, mode_labels
 from ..analysis.tracked import DesignAnalysis, ModeReport, Tracking, analyse_design
+from ..arguments import PREPARED_MADE_BY, PROBLEM_MADE_BY, require_instance
 from ..cache import DISK, StructureCache, clear_all, clear_everything
 from ..criteria import BodyResponse, Check, Decoupling, Section, Separation
 from ..criteria.base import Setup
@@ -336,10 +337,7 @@ def prepare(
     allows it: else full, and `Prepared.fallback` says why).
     """
     start = time.perf_counter()
-    if not isinstance(problem, Problem):
-        raise TypeError(
-            f"prepare: expected a Problem (schema.load_problem(path)), got {type(problem).__name__}"
-        )
+    require_instance("prepare", problem, Problem, PROBLEM_MADE_BY)
     settings = settings_of(problem, solver)
     if bound_response:
         settings = _pareto_settings(settings, problem)
@@ -352,7 +350,7 @@ def prepare(
         solvers.resolve(settings.solver.name, settings.solver.options, field)
     setup = Setup.build(problem, settings)
     if design is not None:
-        design = _checked_vector("design", design, setup.space.size)
+        design = _checked_design(design, setup.space.size)
         at_start = setup.space.parameters(design, setup.system.parameters.nominal)
         setup = Setup.build(problem, settings, setup.initial.p, at_start)
     _require_tolerances(setup)
@@ -370,6 +368,23 @@ def prepare(
         time.perf_counter() - start,
         fallback,
     )
+
+
+def require_prepared_of(
+    function: str, argument: str, prepared: Prepared | None, problem: Problem
+) -> None:
+    """A `prepared` argument (None: the function prepares it) must be of `problem`: another
+    problem's NLP would be solved and reported as this one's."""
+    if prepared is None:
+        return
+    require_instance(function, prepared, Prepared, PREPARED_MADE_BY, argument)
+    if prepared.problem != problem:
+        raise InputError(
+            [
+                f"{argument}: prepared for another problem ('{prepared.problem.name}') than the "
+                f"one given ('{problem.name}'); pass optimize.prepare(problem) of this one, or None"
+            ]
+        )
 
 
 def _check_mode_order(problem: Problem, settings: Optimization, order) -> None:
@@ -391,6 +406,26 @@ def _checked_vector(name: str, values, size: int) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise InputError([f"{name}: every value must be finite"])
     return array
+
+
+DESIGN_ROUNDING = 1e-9  # normalized: a design this near beyond a bound is on it
+
+
+def _checked_design(values, size: int) -> np.ndarray:
+    """A normalized design: `size` numbers in [0, 1] (0 each variable's lower bound, 1 its
+    upper), else an InputError; a start beyond the bounds is none the solver should take."""
+    design = _checked_vector("design", values, size)
+    if design.size == 0:
+        return design
+    low, high = float(design.min()), float(design.max())
+    if low < -DESIGN_ROUNDING or high > 1.0 + DESIGN_ROUNDING:
+        raise InputError(
+            [
+                "design: normalized values lie in [0, 1] (0 a variable's lower bound, 1 its "
+                f"upper: prepared.space.normalized(si_values)), got {low:g} to {high:g}"
+            ]
+        )
+    return np.clip(design, 0.0, 1.0)
 
 
 SOLVERS: StructureCache[ca.Function] = StructureCache(size=32)
@@ -616,10 +651,9 @@ def solve(
     start of a normalized design (default: the initial one). `parameter` is the Pareto
     front's epsilon."""
     start = time.perf_counter()
-    if not isinstance(prepared, Prepared):
-        raise TypeError(
-            f"solve: expected a Prepared (optimize.prepare(problem)), got {type(prepared).__name__}"
-        )
+    require_instance("solve", prepared, Prepared, PREPARED_MADE_BY)
+    if solver is not None:
+        _check_solver_function(solver, prepared.transcription.nlp)
     solver = solver or create_solver(prepared)
     build_s = prepared.build_s + time.perf_counter() - start
     transcription = prepared.transcription
@@ -627,7 +661,7 @@ def solve(
     if x0 is not None:
         nlp = transcription.continued(_checked_vector("x0", x0, nlp.size[0]))
     elif design is not None:
-        nlp = transcription.started(_checked_vector("design", design, prepared.space.size))
+        nlp = transcription.started(_checked_design(design, prepared.space.size))
     if parameter is not None:
         if EPSILON not in nlp.template.parameters:
             raise InputError(
@@ -661,6 +695,25 @@ def solve(
         )
         prepared = taking_over
     return verify(prepared, run, build_s, nlp)
+
+
+def _check_solver_function(solver: ca.Function, nlp: Nlp) -> None:
+    """A `solver` argument must be an nlpsol Function of this NLP's sizes (of another
+    problem's NLP it would run on arguments it cannot take)."""
+    require_instance("solve", solver, ca.Function, "optimize.create_solver(prepared)", "solver")
+    built = (solver.size1_in("x0"), solver.size1_in("p")) if "x0" in solver.name_in() else None
+    wanted = (nlp.size[0], nlp.p0.size)
+    if built != wanted:
+        raise InputError(
+            [
+                f"solver: built for another NLP ({_sizes(built)}; this one has {_sizes(wanted)}); "
+                "pass optimize.create_solver(prepared) of this Prepared, or None"
+            ]
+        )
+
+
+def _sizes(sizes: tuple[int, int] | None) -> str:
+    return "no nlpsol" if sizes is None else f"{sizes[0]} variables, {sizes[1]} parameters"
 
 
 def _run(prepared: Prepared, solver: ca.Function, nlp: Nlp) -> solvers.SolverRun:

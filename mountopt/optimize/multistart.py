@@ -30,19 +30,21 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from enum import StrEnum
 
 import numpy as np
 
 from ..analysis.tracked import TrackedBatch, analyse_batch
+from ..arguments import PROBLEM_MADE_BY, require_instance
 from ..criteria import Decoupling, Section
 from ..criteria.base import Setup
 from ..design import DesignSpace
+from ..errors import InputError
 from ..parallel import Executor, InProcess, digest, kept
 from ..problem import Optimization, Problem, SearchSettings
 from ..solvers import Status
-from .local import Prepared, Solution, create_solver, prepare, solve
+from .local import Prepared, Solution, create_solver, prepare, require_prepared_of, solve
 
 PENALTY_PER_HZ = 10.0  # screening score: F1 + this times the constraint violation (Hz)
 SPACING = 0.4  # first least normalized distance between two starts of one mode order
@@ -435,6 +437,7 @@ def explore(
     `prepare(problem, solver, bound_response=..., transcription=...)` where the caller has it
     (the first start's)."""
     begin = time.perf_counter()
+    require_prepared_of("explore", "prepared", prepared, problem)
     base = prepared or prepare(
         problem, solver, bound_response=bound_response, transcription=transcription
     )
@@ -584,6 +587,21 @@ def _solve_ahead(
     return dict(zip(range(k, k + count), executor.map(solve_start, tasks), strict=True))
 
 
+def _check_search_settings(settings: SearchSettings) -> None:
+    """Settings made in a script take the rules of the file's `optimization.search`: else a
+    count of 0 or 2.5 starts failed deep in the search (min() of no solves, range(2.5))."""
+    from pydantic import ValidationError
+
+    from ..schema.messages import validation_messages
+    from ..schema.models import SearchIn
+
+    try:
+        SearchIn.model_validate(asdict(settings))
+    except ValidationError as error:
+        messages = validation_messages(error, None, ())
+        raise InputError([f"settings.{message}" for message in messages]) from None
+
+
 def search(
     problem: Problem,
     settings: SearchSettings | None = None,
@@ -598,6 +616,10 @@ def search(
     is `prepare(problem, solver, transcription=transcription)` where the caller has it. With
     `optimization.robust` in force, the robust optimum, checked by a Monte Carlo of the
     tolerances beside the nominal optimum (`solution.robustness`, see `robust_search`)."""
+    require_instance("search", problem, Problem, PROBLEM_MADE_BY)
+    if settings is not None:
+        require_instance("search", settings, SearchSettings, "mountopt.problem", "settings")
+        _check_search_settings(settings)
     if problem.optimization is not None and problem.optimization.robust is not None:
         from .robust import robust_search
 

@@ -8,8 +8,10 @@ from enum import Enum
 
 import numpy as np
 
+from ..arguments import PROBLEM_MADE_BY, require_instance, require_integer
 from ..criteria import BodyResponse, Decoupling
 from ..errors import InputError
+from ..limits import MAX_PARETO_POINTS, check_count
 from ..problem import Problem
 from ..solvers import Status
 from .local import (
@@ -20,6 +22,7 @@ from .local import (
     front_terms,
     off_the_front,
     prepare,
+    require_prepared_of,
     settings_of,
     solve,
 )
@@ -84,6 +87,9 @@ def pareto_front(
     bound_response=True, transcription=transcription)` where the caller has it. Where an end is
     not a verified optimum (infeasible: no design meets the constraints), the front is the two
     ends alone: its bounds would span the F2 of designs that are not on it."""
+    require_instance("pareto_front", problem, Problem, PROBLEM_MADE_BY)
+    check_count("points", require_integer("points", points), 2, MAX_PARETO_POINTS)
+    require_prepared_of("pareto_front", "front", front, problem)
     settings = front_terms(settings_of(problem, solver))
     response = settings.criterion(BodyResponse)
     f2_settings = settings.with_criterion(Decoupling(0.0)).with_criterion(
