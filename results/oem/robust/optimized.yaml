@@ -150,8 +150,10 @@ load_cases:
 # The largest |deflection| (mm) and |force| (N) along each mount's u, v, w axes under every
 # load case. ASSUMED (no source gives mount limits): +-10 mm of travel, the upper end of the
 # +-8-10 mm often quoted (unsourced, literature.md section 4.2), and 2.5 kN per axis. Only the
-# engine mounts are limited: the body bushings stand for the suspension, which sags about
-# 100 mm under the car body's own weight.
+# engine mounts are limited: the body bushings stand for the suspension. With the paper's
+# bushings (dynamic data) the car body's own weight sags the front pair about 360 mm and lifts
+# the rear pair about 42 mm (a 9 deg pitch) in the 12dof variant, not a real car's ~100 mm:
+# `static` warns that this is beyond a linear analysis.
 limits:
   deflection_mm: {left: [10, 10, 10], right: [10, 10, 10], rear: [10, 10, 10]}
   force_n: {left: [2500, 2500, 2500], right: [2500, 2500, 2500], rear: [2500, 2500, 2500]}
