@@ -175,7 +175,8 @@ def test_a_hundred_thousand_variants_are_refused(tmp_path):
     variants = "".join(f"  v{i}: {{free: {{engine: all}}}}\n" for i in range(100_000))
     text = oem_text().replace("\nvariants:", "\nvariants:\n" + variants, 1)
     run = invoke("check", write(tmp_path, "variants.yaml", text))
-    assert_input_error(run, "variants.yaml: the file has 3,1", "at most 256 kB")
+    size_kb = len(text.encode()) / 1e3  # about 3.2 MB, whatever oem.yaml's comments add
+    assert_input_error(run, f"variants.yaml: the file has {size_kb:,.0f} kB", "at most 256 kB")
     variants = "".join(f"  v{i}: {{free: {{engine: all}}}}\n" for i in range(limits.MAX_VARIANTS))
     text = oem_text().replace("\nvariants:", "\nvariants:\n" + variants, 1)
     run = invoke("check", write(tmp_path, "variants.yaml", text))
