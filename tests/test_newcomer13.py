@@ -309,3 +309,36 @@ def _table(stdout: str) -> tuple[list[str], list[str]]:
     header = lines[rule - 1].split()
     header = [header[0]] + [" ".join(header[k : k + 2]) for k in range(1, len(header), 2)]
     return header, lines[rule + 1].split()
+
+
+def test_a_least_f2_end_a_relaxation_beyond_its_bounds_still_starts_the_second_sweep(
+    tmp_path, monkeypatch
+):
+    """An interior-point solver's optimum may sit up to its bound relaxation (IPOPT's 1e-8)
+    beyond a bound; `prepare` refuses a start design outside [0, 1], so the second sweep
+    must start from the end clipped to its bounds, not fail."""
+    from dataclasses import replace
+
+    from mountopt.optimize import FrontEnd, pareto
+    from mountopt.solvers import Status
+
+    real = pareto.explore
+    calls = []
+
+    def nudged(problem, **kwargs):
+        found = real(problem, **kwargs)
+        calls.append(problem)
+        if len(calls) > 1:  # the min-F1 end: as found
+            return found
+        space = pareto.prepare(problem).space
+        values = found.solution.design_values
+        beyond = values + 1e-8 * space.span * np.isclose(values, space.upper)
+        assert np.any(beyond > space.upper)  # the min-F2 end has variables on an upper bound
+        return replace(found, solution=replace(found.solution, design_values=beyond))
+
+    monkeypatch.setattr(pareto, "explore", nudged)
+    path = tmp_path / "own.yaml"
+    path.write_text(OWN_ENGINE)
+    front = pareto.pareto_front(load_problem(path), points=9)
+    assert [point.status for point in front.points] == [Status.OPTIMAL] * 9
+    assert front.reached_from[-1] is FrontEnd.MIN_F2

@@ -422,7 +422,7 @@ def _checked_design(values, size: int) -> np.ndarray:
         raise InputError(
             [
                 "design: normalized values lie in [0, 1] (0 a variable's lower bound, 1 its "
-                f"upper: prepared.space.normalized(si_values)), got {low:g} to {high:g}"
+                f"upper: prepared.space.normalized(si_values)), got {low:.12g} to {high:.12g}"
             ]
         )
     return np.clip(design, 0.0, 1.0)

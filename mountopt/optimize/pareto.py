@@ -120,7 +120,8 @@ def pareto_front(
         return ParetoFront(
             epsilons, (first, *forward), (FrontEnd.MIN_F1,) * len(epsilons), scale_mm
         )
-    start = front.space.normalized(minimum.design_values)
+    # within the bounds: an interior-point solver's optimum may sit a relaxation beyond them
+    start = np.clip(front.space.normalized(minimum.design_values), 0.0, 1.0)
     back = prepare(problem, solver, design=start, bound_response=True, transcription=transcription)
     backward = _sweep(back, create_solver(back), None, progress(bounds[::-1]), start)[::-1]
     chosen = [_better(f, b) for f, b in zip(forward, backward, strict=True)]
