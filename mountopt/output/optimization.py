@@ -18,7 +18,7 @@ from ..analysis.dynamic_modes import StiffnessAt
 from ..criteria import BodyResponse, Decoupling, Section
 from ..design import design_space
 from ..model import build_system
-from ..optimize import DesignReport, ParetoFront, SearchSummary, Solution, Stop
+from ..optimize import DesignReport, FrontEnd, ParetoFront, SearchSummary, Solution, Stop
 from ..problem import Problem, Reference, RobustMethod
 from ..schema import write_design_values
 from ..solvers import Status
@@ -672,7 +672,7 @@ def design_parameters(problem: Problem, solution: Solution, initial: bool) -> np
 # --- the Pareto front -------------------------------------------------------------------------
 
 
-FRONT_ENDS = ("min F1", "min F2")  # the point labels of a front of its two ends alone
+FRONT_ENDS = tuple(end.value for end in FrontEnd)  # the labels of a front of its two ends alone
 
 
 def pareto_rows(front: ParetoFront) -> tuple[list[str], list[list]]:
