@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation
 from .analysis.modal import analyse, body_modes
 from .arguments import PROBLEM_MADE_BY, require_instance
 from .criteria import Band, Decoupling, Separation
-from .errors import InputError
+from .errors import InputError, unknown_name
 from .limits import MASS, MOMENT_OF_INERTIA
 from .model import build_system
 from .problem import (
@@ -204,8 +204,7 @@ def scaled_body(problem: Problem, name: str, factor: float) -> Problem:
     require_instance("scaled_body", problem, Problem, PROBLEM_MADE_BY)
     body = next((b for b in problem.bodies if b.name == name), None)
     if body is None:
-        known = ", ".join(b.name for b in problem.bodies)
-        raise InputError([f"name: no body '{name}' (known: {known})"])
+        raise InputError([f"name: {unknown_name('body', name, problem.body_names)}"])
     if isinstance(factor, bool) or not isinstance(factor, Real):
         raise InputError([f"factor: expected a number, got {type(factor).__name__}"])
     if not factor > 0:

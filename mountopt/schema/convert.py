@@ -107,11 +107,12 @@ def _check_names(document: ProblemIn) -> Problems:
         where = (
             ("powertrain",) if document.powertrain.crank_axis is None else ("powertrain", "body")
         )
-        errors.append((where, f"unknown body '{document.powertrain.body}'"))
+        errors.append((where, unknown_name("body", document.powertrain.body, bodies)))
     for name, variant in (document.variants or {}).items():
         for body, dofs in variant.free.items():
             if body not in bodies:
-                errors.append((("variants", name, "free", body), f"unknown body '{body}'"))
+                message = unknown_name("body", body, bodies)
+                errors.append((("variants", name, "free", body), message))
             if isinstance(dofs, list) and len(set(dofs)) != len(dofs):
                 twice = ", ".join(repr(d) for d in dict.fromkeys(dofs) if dofs.count(d) > 1)
                 errors.append((("variants", name, "free", body), f"{twice} listed twice"))
@@ -247,7 +248,7 @@ def _load_cases(
         loads = []
         for body, load in case.loads.items():
             if body not in by_name:
-                errors.append(((*where, "loads", body), f"unknown body '{body}'"))
+                errors.append(((*where, "loads", body), unknown_name("body", body, by_name)))
                 continue
             at = by_name[body].cg if load.at is None else tuple(c * MM for c in load.at)
             loads.append(PointLoad(body, load.force, load.moment, at))
@@ -257,7 +258,8 @@ def _load_cases(
             axis = crank if torque.axis == "crank" else torque.axis
             length = 0.0 if axis is None else float(np.linalg.norm(axis))
             if body not in by_name:
-                errors.append(((*where, "torque", "body"), f"unknown body '{body}'"))
+                message = unknown_name("body", body, by_name)
+                errors.append(((*where, "torque", "body"), message))
             elif torque.axis == "crank" and axis is None:
                 errors.append(
                     (

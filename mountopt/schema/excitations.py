@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import limits
+from ..errors import unknown_name
 from ..problem import Amplitude, Excitation, Load, OrderExcitation, Unbalance, transfer_moment
 from ..units import DEGREE, MM
 from .models import (
@@ -121,7 +122,7 @@ def order_excitation(
         errors.append(((*where, "rpm"), too_slow))
     body = spec.body or powertrain
     if body not in parsed.bodies:
-        errors.append(((*where, "body"), f"unknown body '{body}'"))
+        errors.append(((*where, "body"), unknown_name("body", body, parsed.bodies)))
     if spec.torque is None and spec.force is None:
         errors.append((where, "give a `torque`, a `force` or both"))
     if errors:
@@ -170,7 +171,8 @@ def excitations(parsed: ProblemIn, powertrain: str) -> tuple[dict, Problems]:
         if isinstance(spec, SingleExcitationIn):
             for body in spec.loads:
                 if body not in parsed.bodies:
-                    errors.append((("excitations", name, "loads", body), f"unknown body '{body}'"))
+                    message = unknown_name("body", body, parsed.bodies)
+                    errors.append((("excitations", name, "loads", body), message))
             loads = tuple(_at_the_cg(body, load, parsed) for body, load in spec.loads.items())
             found[name] = Excitation(name, spec.frequency_hz, loads)
             continue
