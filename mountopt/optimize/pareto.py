@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 from enum import Enum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +28,9 @@ from .local import (
     solve,
 )
 from .multistart import explore, mode_order_of
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 # The front's last bound sits this far (relative) above the least F2: at the least F2 exactly,
 # the feasible set is one point and its constraint is degenerate, where SQP steps stall.
@@ -55,8 +59,8 @@ class ParetoFront:
 
     @property
     def swept_back(self) -> bool:
-        """Whether any point came from the sweep that starts at the min-F2 end."""
-        return FrontEnd.MIN_F2 in self.reached_from
+        """Whether a point of the traced front came from the sweep from the min-F2 end."""
+        return not self.ends_only and FrontEnd.MIN_F2 in self.reached_from
 
 
 def left_out_of_front(problem: Problem) -> list[str]:
@@ -110,7 +114,7 @@ def pareto_front(
         return ParetoFront((np.inf, np.inf), (first, minimum), ends, scale_mm, ends_only=True)
     high = first.optimal.body_response_mm / scale_mm
     low = minimum.optimal.body_response_mm / scale_mm
-    spaced = np.linspace(high, low * (1 + LAST_MARGIN), max(points - 1, 1) + 1)[1:]
+    spaced = np.linspace(high, low * (1 + LAST_MARGIN), points)[1:]
     epsilons = (float(np.inf), *map(float, spaced))
     bounds = epsilons[1:]
     progress = progress or (lambda items: items)
@@ -132,7 +136,7 @@ def pareto_front(
 
 def _sweep(
     prepared: Prepared,
-    nlp_solver,
+    nlp_solver: ca.Function,
     x: np.ndarray | None,
     bounds: Iterable[float],
     design: np.ndarray | None = None,

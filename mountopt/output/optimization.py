@@ -752,7 +752,7 @@ def pareto_document(front: ParetoFront) -> dict[str, Any]:
 
 def _swept_back_lines(front: ParetoFront) -> list[str]:
     """Why some points come from a second sweep, where they do."""
-    if not front.swept_back or front.ends_only:
+    if not front.swept_back:
         return []
     return [
         "the bounds were swept again from the min-F2 end, in its own mode order (no sweep "
@@ -763,19 +763,20 @@ def _swept_back_lines(front: ParetoFront) -> list[str]:
 
 def format_pareto(front: ParetoFront) -> str:
     _, rows = pareto_rows(front)
+    ends = front.swept_back  # which end's sweep gave each point, where both swept
     table = [
         [str(r[0]), f"{r[1]:.4f}" if r[1] != "inf" else "inf", r[2], f"{r[3]:.6f}", f"{r[4]:.4g}"]
-        + ([r[-1]] if front.swept_back and not front.ends_only else [])
+        + ([r[-1]] if ends else [])
         for r in rows
     ]
-    header = ["point", "epsilon", "status", "F1", "F2 (mm)"]
+    header = ["point", "epsilon", "status", "F1", "F2 (mm)", *(["from"] if ends else [])]
     lines = [
         f"{front.points[0].problem}: F1-F2 front, variant {front.points[0].variant}",
         *_failure_lines(front),
         *response_scale_lines(front),
         *_swept_back_lines(front),
         "",
-        text_table(header + (["from"] if len(table[0]) > len(header) else []), table),
+        text_table(header, table),
     ]
     return "\n".join(lines) + "\n"
 
